@@ -1,0 +1,191 @@
+"""The improved artificial potential field (Section 3.4.1) and its joint mapping (3.4.2).
+
+Pure functions of one robot state and one target; ``jax.vmap`` them for batches.
+Forces are in newton-like field units (the paper's gains are dimensionless in
+practice); positions in metres; joint increments in rad per unit ``delta t``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from jaxcr import kinematics, target as tg
+from jaxcr.params import Options, Params
+from jaxcr.robot import Robot
+
+_EPS = 1e-12
+
+
+def _unit(v: jnp.ndarray) -> jnp.ndarray:
+    return v / jnp.sqrt(jnp.sum(v * v, -1, keepdims=True) + _EPS)
+
+
+def planning_target(target: tg.Target, options: Options) -> tg.Target:
+    """The target as the planner sees it: axis normalised, sign per ``options.target_axis``."""
+    sign = -1.0 if options.target_axis == "flipped" else 1.0
+    return target.replace(axis=sign * _unit(jnp.asarray(target.axis)))
+
+
+def rotating_force(target: tg.Target, p_end: jnp.ndarray, params: Params) -> jnp.ndarray:
+    """``F_rot`` on the end, eq. (27)-(29): magnitude ``K_rot / |p_proj - O|``,
+    direction ``(p_proj - O)/|p_proj - O| x n_tar``. ``(3,)``."""
+    r = tg.project_on_mid_plane(target, p_end) - target.centre
+    dist = jnp.sqrt(jnp.sum(r * r) + _EPS)
+    n_rot = jnp.cross(r / dist, target.axis)  # eq. (29)
+    return params.k_rot / dist * n_rot  # eq. (27)-(28)
+
+
+def position_attraction(
+    target: tg.Target, p_end: jnp.ndarray, params: Params, form: str = "boundary"
+) -> jnp.ndarray:
+    """``F_attp`` on the end, eq. (30); zero within ``rho_att`` of ``O_tar``. ``(3,)``.
+
+    ``boundary``: ``K (|d| - rho) d/|d|`` (proportional to distance, zero on the boundary,
+    as the text describes). ``printed``: ``K (d - rho)``, the scalar subtracted from each
+    component as eq. (30) is printed. ``d = O_tar - P_end``.
+    """
+    d = target.centre - p_end
+    dist = jnp.sqrt(jnp.sum(d * d) + _EPS)
+    if form == "boundary":
+        f = params.k_attp * (dist - params.rho_att) * d / dist
+    elif form == "printed":
+        f = params.k_attp * (d - params.rho_att)
+    else:
+        raise ValueError(f"attraction_form: expected 'boundary' or 'printed', got {form!r}")
+    return jnp.where(dist > params.rho_att, f, jnp.zeros_like(f))
+
+
+def normal_indices(n_segments: int, n_grasp: int, reading: str = "grasping") -> tuple[int, ...]:
+    """Middle indices k (into base + segment ends, 0..S) of the normals of eq. (31).
+
+    ``grasping``: k = S - n_grasp + 1 .. S - 1, the n_grasp - 1 inner joints between
+    grasping segments (matches the stated size 3 x (n_grasp - 1) and eq. 36).
+    ``printed``: k = S - n_grasp .. S - 1 as printed (n_grasp normals). n_grasp = 1 uses
+    k = S - 1 (the paper's second case).
+    """
+    if n_grasp <= 1:
+        return (n_segments - 1,)
+    if reading == "grasping":
+        return tuple(range(n_segments - n_grasp + 1, n_segments))
+    if reading == "printed":
+        return tuple(range(n_segments - n_grasp, n_segments))
+    raise ValueError(f"posture_normals: expected 'grasping' or 'printed', got {reading!r}")
+
+
+def grasp_normals(positions: jnp.ndarray, indices: tuple[int, ...]) -> jnp.ndarray:
+    """Unit normals ``xi_g`` of eq. (31): ``(P_k - P_{k-1}) x (P_k - P_{k+1})``, normalised.
+
+    positions: ``(..., S + 1, 3)`` base then segment ends. Returns ``(..., C, 3)``.
+    """
+    k = jnp.asarray(indices)
+    p = positions[..., k, :]
+    return _unit(jnp.cross(p - positions[..., k - 1, :], p - positions[..., k + 1, :]))
+
+
+def posture_force(
+    normals: jnp.ndarray, axis: jnp.ndarray, params: Params, form: str = "printed"
+) -> jnp.ndarray:
+    """``F_atto`` of eq. (32), ``(3,)``: summed over the normals ``(C, 3)``."""
+    if form == "printed":
+        f = jnp.sum(normals - axis, -2)
+    elif form == "negated":
+        f = jnp.sum(axis - normals, -2)
+    elif form == "torque":
+        f = jnp.sum(jnp.cross(normals, axis), -2)
+    else:
+        raise ValueError(
+            f"posture_form: expected 'printed', 'negated' or 'torque', got {form!r}"
+        )
+    return params.k_atto * f
+
+
+def obstacle_distance(target: tg.Target, points: jnp.ndarray, r_cr, reading: str):
+    """Distance of eq. (33) and the repulsion direction for each point, per ``reading``.
+
+    Returns ``((...,), (..., 3))``. ``surface``/``cylinder`` measure to the target
+    expanded by ``r_CR`` (Section 4 settings), so the backbone keeps the links clear.
+    """
+    if reading == "centre":
+        return tg.centre_distance(target, points)
+    if reading == "axis":
+        return tg.axis_distance(target, points)
+    if reading == "surface":
+        rho, u = tg.axis_distance(target, points)
+        return rho - (target.radius + r_cr), u
+    if reading == "cylinder":
+        return tg.cylinder_distance(target, points, r_cr)
+    raise ValueError(
+        "repulsion_distance: expected 'centre', 'axis', 'surface' or 'cylinder', "
+        f"got {reading!r}"
+    )
+
+
+def repulsive_forces(
+    target: tg.Target, points: jnp.ndarray, r_cr, params: Params, reading: str = "cylinder"
+) -> jnp.ndarray:
+    """``F_rep,i`` of eq. (33) on every key point, ``(K, 3)``; zero beyond ``rho_rep``.
+
+    The distance is floored at ``rep_min_distance`` so a point inside the target gets a
+    large finite push outwards rather than an infinite or reversed one.
+    """
+    dist, direction = obstacle_distance(target, points, r_cr, reading)
+    d = jnp.maximum(dist, params.rep_min_distance)
+    mag = params.k_rep * (1.0 / d - 1.0 / params.rho_rep) ** 2
+    mag = jnp.where(dist <= params.rho_rep, mag, 0.0)
+    return mag[..., None] * direction
+
+
+class Forces(NamedTuple):
+    """The fields at one configuration (``(3,)`` each, ``rep`` is ``(K, 3)``)."""
+
+    rot: jnp.ndarray
+    attp: jnp.ndarray
+    atto: jnp.ndarray
+    rep: jnp.ndarray
+
+
+def forces(
+    robot: Robot,
+    kin: kinematics.Kinematics,
+    target: tg.Target,
+    params: Params,
+    options: Options,
+) -> Forces:
+    """All four fields at the configuration ``kin`` (target already ``planning_target``)."""
+    p_end = kin.end_position
+    normals = grasp_normals(
+        kin.segment_end_positions,
+        normal_indices(robot.n_segments, options.n_grasp, options.posture_normals),
+    )
+    return Forces(
+        rot=rotating_force(target, p_end, params),
+        attp=position_attraction(target, p_end, params, options.attraction_form),
+        atto=posture_force(normals, target.axis, params, options.posture_form),
+        rep=repulsive_forces(
+            target, kin.key_points, robot.r_cr, params, options.repulsion_distance
+        ),
+    )
+
+
+def joint_increment(
+    robot: Robot,
+    q: jnp.ndarray,
+    target: tg.Target,
+    params: Params,
+    options: Options,
+    kin: kinematics.Kinematics | None = None,
+) -> tuple[jnp.ndarray, Forces]:
+    """Maximum-work mapping, eq. (34): ``dQ = (F_rot + F_attp)^T J_v + F_atto^T J_w
+    + sum_i F_rep,i^T J_i``. Returns ``(dQ (2S,), Forces)``; ``target`` as planned."""
+    kin = kinematics.forward(robot, q) if kin is None else kin
+    f = forces(robot, kin, target, params, options)
+    jac = kinematics.end_jacobian(robot, q, kin)
+    jv, jw = jac[:3], jac[3:]
+    if options.posture_joints == "grasping":
+        n_arr = robot.n_segments - options.n_grasp
+        jw = jw.at[:, : 2 * n_arr].set(0.0)
+    dq = (f.rot + f.attp) @ jv + f.atto @ jw
+    dq = dq + kinematics.key_point_jacobian_transpose(robot, q, f.rep, kin)
+    return dq, f

@@ -1,0 +1,106 @@
+"""Outcome metrics of one plan (eq. 24, 36) and the Monte Carlo aggregates (eq. 37-39).
+
+Per-configuration metrics are pure ``jax.numpy`` on one robot state; the aggregates
+work on host arrays (numpy / pandas columns).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxcr import fields, kinematics, target as tg
+from jaxcr.params import Options
+from jaxcr.robot import Robot
+
+
+def gap_points(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, options: Options):
+    """``(P_A, P_E)``, each ``(3,)``: start of the grasping segments and the robot end.
+
+    ``inner`` moves each by ``r_CR`` towards the target axis, perpendicular to the
+    backbone there (Figure 8: the target touches the inner side of the links).
+    """
+    n_arr = robot.n_segments - options.n_grasp
+    pos = kin.segment_end_positions
+    p_a, p_e = pos[n_arr], pos[-1]
+    if options.gap_points == "backbone":
+        return p_a, p_e
+    z_a = kin.segment_ends[n_arr - 1, :3, 2] if n_arr >= 1 else jnp.array([0.0, 0.0, 1.0])
+    z_e = kin.segment_ends[-1, :3, 2]
+
+    def inward(p, tangent):
+        to_axis = -tg.radial(target, p)
+        v = to_axis - jnp.dot(to_axis, tangent) * tangent
+        return p + robot.r_cr * v / jnp.sqrt(jnp.dot(v, v) + 1e-24)
+
+    return inward(p_a, z_a), inward(p_e, z_e)
+
+
+def gap(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, options: Options):
+    """``||P_A P_E||`` (m), the grasping-area test of eq. (24): success when ``< 2 r_tar``."""
+    p_a, p_e = gap_points(robot, kin, target, options)
+    return jnp.linalg.norm(p_e - p_a)
+
+
+def clearance(robot: Robot, kin: kinematics.Kinematics, target: tg.Target):
+    """Smallest signed distance from the backbone key points to the target expanded by
+    ``r_CR`` (= link surface to true target surface), m; negative means collision."""
+    dist, _ = tg.cylinder_distance(target, kin.key_points, robot.r_cr)
+    return jnp.min(dist)
+
+
+def axis_error(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_grasp: int):
+    """``xi_err,ave`` of eq. (36): ``|| sum(xi_g - xi_tar) || / (n_grasp - 1)``.
+
+    Always uses the n_grasp - 1 grasping-segment normals (the size eq. 36 divides by),
+    whatever normals the planner used, so variants stay comparable.
+    """
+    idx = fields.normal_indices(robot.n_segments, n_grasp, "grasping")
+    normals = fields.grasp_normals(kin.segment_end_positions, idx)
+    return jnp.linalg.norm(jnp.sum(normals - target.axis, 0)) / max(n_grasp - 1, 1)
+
+
+def _grasp_points(robot: Robot, kin: kinematics.Kinematics, n_grasp: int) -> jnp.ndarray:
+    """Key points from P_A to P_E (the grasping segments' backbone), ``(M, 3)``."""
+    n_arr = robot.n_segments - n_grasp
+    pts = kin.key_points[n_arr * robot.key_points_per_segment :]
+    start = kin.segment_end_positions[n_arr][None, :]
+    return jnp.concatenate([start, pts], 0)
+
+
+def enveloping_angle(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_grasp: int):
+    """Angle (rad) the grasping segments sweep around the target axis (Section 3.2
+    asks for more than pi): the unwrapped polar angle of their key points projected on
+    the target's mid-plane, from P_A to P_E."""
+    pts = tg.radial(target, _grasp_points(robot, kin, n_grasp))
+    axis = target.axis
+    helper = jnp.where(jnp.abs(axis[0]) < 0.9, jnp.array([1.0, 0, 0]), jnp.array([0, 1.0, 0]))
+    e1 = jnp.cross(axis, helper)
+    e1 = e1 / jnp.linalg.norm(e1)
+    e2 = jnp.cross(axis, e1)
+    theta = jnp.arctan2(pts @ e2, pts @ e1)
+    step = jnp.diff(theta)
+    step = (step + jnp.pi) % (2 * jnp.pi) - jnp.pi
+    return jnp.abs(jnp.sum(step))
+
+
+def plane_offset(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_grasp: int):
+    """Mean signed offset (m) of the grasping segments' backbone from the target's
+    mid-plane, along the axis (Section 3.3 wants the grasping plane through O_tar)."""
+    return jnp.mean(tg.axial(target, _grasp_points(robot, kin, n_grasp)))
+
+
+# ---------------------------------------------------------------- aggregates (host side)
+
+
+def success_rate(success) -> float:
+    """``xi_sr`` of eq. (37)."""
+    s = np.asarray(success, dtype=float)
+    return float(s.mean()) if s.size else float("nan")
+
+
+def mean_over_successes(values, success) -> float:
+    """Eq. (38)/(39): the mean of ``values`` over successful rounds (nan if none)."""
+    s = np.asarray(success, dtype=bool)
+    v = np.asarray(values, dtype=float)
+    return float(v[s].mean()) if s.any() else float("nan")
