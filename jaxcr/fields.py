@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
-from jaxcr import kinematics, target as tg
+from jaxcr import kinematics, target as tg, vec
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
@@ -19,7 +20,7 @@ _EPS = 1e-12
 
 
 def _unit(v: jnp.ndarray) -> jnp.ndarray:
-    return v / jnp.sqrt(jnp.sum(v * v, -1, keepdims=True) + _EPS)
+    return vec.unit(v, 1e-12)
 
 
 def planning_target(target: tg.Target, options: Options) -> tg.Target:
@@ -32,8 +33,8 @@ def rotating_force(target: tg.Target, p_end: jnp.ndarray, params: Params) -> jnp
     """``F_rot`` on the end, eq. (27)-(29): magnitude ``K_rot / |p_proj - O|``,
     direction ``(p_proj - O)/|p_proj - O| x n_tar``. ``(3,)``."""
     r = tg.project_on_mid_plane(target, p_end) - target.centre
-    dist = jnp.sqrt(jnp.sum(r * r) + _EPS)
-    n_rot = jnp.cross(r / dist, target.axis)  # eq. (29)
+    dist = vec.norm(r, 1e-12)
+    n_rot = vec.cross(r / dist, target.axis)  # eq. (29)
     return params.k_rot / dist * n_rot  # eq. (27)-(28)
 
 
@@ -47,7 +48,7 @@ def position_attraction(
     component as eq. (30) is printed. ``d = O_tar - P_end``.
     """
     d = target.centre - p_end
-    dist = jnp.sqrt(jnp.sum(d * d) + _EPS)
+    dist = vec.norm(d, 1e-12)
     if form == "boundary":
         f = params.k_attp * (dist - params.rho_att) * d / dist
     elif form == "printed":
@@ -79,9 +80,11 @@ def grasp_normals(positions: jnp.ndarray, indices: tuple[int, ...]) -> jnp.ndarr
 
     positions: ``(..., S + 1, 3)`` base then segment ends. Returns ``(..., C, 3)``.
     """
-    k = jnp.asarray(indices)
-    p = positions[..., k, :]
-    return _unit(jnp.cross(p - positions[..., k - 1, :], p - positions[..., k + 1, :]))
+    pick = lambda ks: jnp.stack([positions[..., k, :] for k in ks], -2)  # noqa: E731
+    p = pick(indices)
+    prev = pick([k - 1 for k in indices])
+    nxt = pick([k + 1 for k in indices])
+    return _unit(vec.cross(p - prev, p - nxt))
 
 
 def posture_force(
@@ -93,7 +96,7 @@ def posture_force(
     elif form == "negated":
         f = jnp.sum(axis - normals, -2)
     elif form == "torque":
-        f = jnp.sum(jnp.cross(normals, axis), -2)
+        f = jnp.sum(vec.cross(normals, axis), -2)
     else:
         raise ValueError(
             f"posture_form: expected 'printed', 'negated' or 'torque', got {form!r}"
@@ -185,7 +188,12 @@ def joint_increment(
     jv, jw = jac[:3], jac[3:]
     if options.posture_joints == "grasping":
         n_arr = robot.n_segments - options.n_grasp
-        jw = jw.at[:, : 2 * n_arr].set(0.0)
-    dq = (f.rot + f.attp) @ jv + f.atto @ jw
-    dq = dq + kinematics.key_point_jacobian_transpose(robot, q, f.rep, kin)
+        keep = (jnp.arange(robot.n_q) >= 2 * n_arr).astype(jw.dtype)
+        jw = jw * keep
+    f_end = f.rot + f.attp
+    dq = sum(f_end[i] * jv[i] + f.atto[i] * jw[i] for i in range(3))
+    # materialise the repulsive forces once: otherwise XLA re-fuses (recomputes) them
+    # into every consumer of the J^T F reduction, which is ~2x slower on CPU
+    rep = jax.lax.optimization_barrier(f.rep)
+    dq = dq + kinematics.key_point_jacobian_transpose(robot, q, rep, kin)
     return dq, f

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from jaxcr import vec
 from jaxcr.robot import Robot
 
 
@@ -91,15 +92,15 @@ def _links(robot: Robot, q: jnp.ndarray):
     joints, x_axes, y_axes, link_rot, link_pos, seg_ends = [], [], [], [], [], []
     for j in range(robot.n_segments):
         r_x = _rot_x(q[..., 2 * j])
-        r_xy = r_x @ _rot_y(q[..., 2 * j + 1])
+        r_xy = vec.matmul(r_x, _rot_y(q[..., 2 * j + 1]))
         link_rot.append(rot)
         link_pos.append(pos)
         for i in range(n_j):
             pos = pos + h[i] * rot[..., :, 2]  # Trans_z(h_{i}) of eq. (1)
             joints.append(pos)
             x_axes.append(rot[..., :, 0])  # eq. (11)
-            y_axes.append((rot @ r_x)[..., :, 1])  # eq. (12)
-            rot = rot @ r_xy
+            y_axes.append(vec.matmul(rot, r_x)[..., :, 1])  # eq. (12)
+            rot = vec.matmul(rot, r_xy)
             link_rot.append(rot)
             link_pos.append(pos)
         pos = pos + h[n_j] * rot[..., :, 2]  # j,3 T_{j,end} = Trans_z(h3)
@@ -128,10 +129,17 @@ def forward(robot: Robot, q: jnp.ndarray) -> Kinematics:
     """
     q = _check_q(robot, q)
     joints, x_axes, y_axes, link_rot, link_pos, seg_ends = _links(robot, q)
-    link, offset = robot.key_point_layout()
-    z_axes = link_rot[..., :, :, 2]  # (..., L, 3) link directions
+    _, offset = robot.key_point_layout()
     offset = jnp.asarray(offset, dtype=q.dtype)
-    key_points = link_pos[..., link, :] + offset[:, None] * z_axes[..., link, :]
+    # static slices per link instead of a gather (gathers are slow on CPU)
+    key_points = jnp.concatenate(
+        [
+            link_pos[..., l, None, :] + offset[a:b, None] * link_rot[..., l, None, :, 2]
+            for l, (a, b) in enumerate(robot.key_point_slices())
+            if b > a
+        ],
+        axis=-2,
+    )
     return Kinematics(joints, x_axes, y_axes, seg_ends, key_points)
 
 
@@ -141,10 +149,11 @@ def _couple(robot: Robot, cols_x: jnp.ndarray, cols_y: jnp.ndarray) -> jnp.ndarr
     ``cols_*``: ``(..., R, N)`` per-joint columns; returns ``(..., R, 2 S)`` ordered
     ``[q1x, q1y, q2x, ...]``.
     """
-    shape = cols_x.shape[:-1] + (robot.n_segments, robot.joints_per_segment)
-    sx = cols_x.reshape(shape).sum(-1)
-    sy = cols_y.reshape(shape).sum(-1)
-    return jnp.stack([sx, sy], axis=-1).reshape(cols_x.shape[:-1] + (robot.n_q,))
+    n_j = robot.joints_per_segment
+    # explicit per-segment sums: a reduction over a size-3 axis is slow on CPU
+    seg_sum = lambda c, j: sum(c[..., j * n_j + i] for i in range(n_j))  # noqa: E731
+    cols = [seg_sum(c, j) for j in range(robot.n_segments) for c in (cols_x, cols_y)]
+    return jnp.stack(cols, axis=-1)
 
 
 def point_jacobian_columns(kin: Kinematics, point: jnp.ndarray, n_joints_before: int):
@@ -158,8 +167,8 @@ def point_jacobian_columns(kin: Kinematics, point: jnp.ndarray, n_joints_before:
     n = kin.joints.shape[-2]
     mask = (jnp.arange(n) < n_joints_before).astype(kin.joints.dtype)[:, None]
     lever = point[..., None, :] - kin.joints  # (..., N, 3)
-    jv_x = jnp.cross(kin.x_axes, lever) * mask
-    jv_y = jnp.cross(kin.y_axes, lever) * mask
+    jv_x = vec.cross(kin.x_axes, lever) * mask
+    jv_y = vec.cross(kin.y_axes, lever) * mask
     jw_x = kin.x_axes * mask
     jw_y = kin.y_axes * mask
     t = lambda a: jnp.swapaxes(a, -1, -2)  # noqa: E731
@@ -206,8 +215,8 @@ def key_point_jacobians(
     n = robot.n_joints
     mask = (jnp.arange(n)[None, :] < before[:, None]).astype(q.dtype)  # (K, N)
     lever = kin.key_points[..., :, None, :] - kin.joints[..., None, :, :]  # (..., K, N, 3)
-    jv_x = jnp.cross(kin.x_axes[..., None, :, :], lever) * mask[..., None]
-    jv_y = jnp.cross(kin.y_axes[..., None, :, :], lever) * mask[..., None]
+    jv_x = vec.cross(kin.x_axes[..., None, :, :], lever) * mask[..., None]
+    jv_y = vec.cross(kin.y_axes[..., None, :, :], lever) * mask[..., None]
     t = lambda a: jnp.swapaxes(a, -1, -2)  # noqa: E731
     return _couple(robot, t(jv_x), t(jv_y))
 
@@ -230,17 +239,29 @@ def key_point_jacobian_transpose(
     """
     q = _check_q(robot, q)
     kin = forward(robot, q) if kin is None else kin
-    before = _joints_before_key_points(robot)
-    # first key point distal to joint n: the first i with before[i] > n
-    first = np.searchsorted(before, np.arange(robot.n_joints), side="right")
-    moments = jnp.cross(kin.key_points, forces)  # (..., K, 3)
-    pad = jnp.zeros_like(forces[..., :1, :])
-    suffix_f = jnp.concatenate([jnp.flip(jnp.cumsum(jnp.flip(forces, -2), -2), -2), pad], -2)
-    suffix_m = jnp.concatenate([jnp.flip(jnp.cumsum(jnp.flip(moments, -2), -2), -2), pad], -2)
-    total_f = suffix_f[..., first, :]  # (..., N, 3)
-    moment = suffix_m[..., first, :] - jnp.cross(kin.joints, total_f)
-    gx = jnp.sum(kin.x_axes * moment, -1)[..., None, :]
-    gy = jnp.sum(kin.y_axes * moment, -1)[..., None, :]
+    moments = vec.cross(kin.key_points, forces)  # (..., K, 3) P_i x F_i
+    # Sum the points in groups of g (g divides every link's point count, so a group
+    # never straddles a joint), then accumulate the groups from the tip: each joint
+    # reads the suffix sum starting at its first distal group. (A cumsum or a 0/1
+    # contraction over all K points is several times slower on CPU.)
+    counts = [b - a for a, b in robot.key_point_slices()]
+    g = int(np.gcd.reduce([c for c in counts if c > 0]))
+    n_groups = robot.n_key_points // g
+    group = lambda x: jnp.sum(x.reshape(x.shape[:-2] + (n_groups, g, 3)), axis=-2)  # noqa: E731
+    gf, gm = group(forces), group(moments)
+    first = np.searchsorted(
+        _joints_before_key_points(robot), np.arange(robot.n_joints), side="right"
+    ) // g
+    suffix_f, suffix_m = {}, {}
+    acc_f = acc_m = jnp.zeros_like(gf[..., 0, :])
+    for k in range(n_groups - 1, -1, -1):
+        acc_f = acc_f + gf[..., k, :]
+        acc_m = acc_m + gm[..., k, :]
+        suffix_f[k], suffix_m[k] = acc_f, acc_m
+    total_f = jnp.stack([suffix_f[int(k)] for k in first], axis=-2)  # (..., N, 3)
+    moment = jnp.stack([suffix_m[int(k)] for k in first], axis=-2) - vec.cross(kin.joints, total_f)
+    gx = vec.dot(kin.x_axes, moment)[..., None, :]
+    gy = vec.dot(kin.y_axes, moment)[..., None, :]
     return _couple(robot, gx, gy)[..., 0, :]
 
 
@@ -262,7 +283,7 @@ def cable_lengths(robot: Robot, q: jnp.ndarray) -> jnp.ndarray:
     p_far_rel = ring - up  # eq. (5) relative to joint i (h_{i-1} - h/2 in frame {j,i-1})
     qx = q[..., 0::2]
     qy = q[..., 1::2]
-    rot = _rot_x(qx) @ _rot_y(qy)  # (..., S, 3, 3)
-    moved = jnp.einsum("...sab,kb->...ska", rot, p_near)  # (..., S, 3, 3)
-    lengths = jnp.linalg.norm(moved - p_far_rel, axis=-1)  # eq. (6), (..., S, 3)
+    rot = vec.matmul(_rot_x(qx), _rot_y(qy))  # (..., S, 3, 3)
+    moved = vec.matvec(rot[..., :, None, :, :], p_near)  # (..., S, 3, 3)
+    lengths = vec.norm(moved - p_far_rel)  # eq. (6), (..., S, 3)
     return jnp.repeat(lengths, robot.joints_per_segment, axis=-2)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import fields, kinematics, target as tg
+from jaxcr import fields, kinematics, target as tg, vec
 from jaxcr.params import Options
 from jaxcr.robot import Robot
 
@@ -30,8 +30,8 @@ def gap_points(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, opti
 
     def inward(p, tangent):
         to_axis = -tg.radial(target, p)
-        v = to_axis - jnp.dot(to_axis, tangent) * tangent
-        return p + robot.r_cr * v / jnp.sqrt(jnp.dot(v, v) + 1e-24)
+        v = to_axis - vec.dot(to_axis, tangent) * tangent
+        return p + robot.r_cr * vec.unit(v, 1e-12)
 
     return inward(p_a, z_a), inward(p_e, z_e)
 
@@ -39,7 +39,7 @@ def gap_points(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, opti
 def gap(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, options: Options):
     """``||P_A P_E||`` (m), the grasping-area test of eq. (24): success when ``< 2 r_tar``."""
     p_a, p_e = gap_points(robot, kin, target, options)
-    return jnp.linalg.norm(p_e - p_a)
+    return vec.norm(p_e - p_a)
 
 
 def clearance(robot: Robot, kin: kinematics.Kinematics, target: tg.Target):
@@ -57,7 +57,7 @@ def axis_error(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_gr
     """
     idx = fields.normal_indices(robot.n_segments, n_grasp, "grasping")
     normals = fields.grasp_normals(kin.segment_end_positions, idx)
-    return jnp.linalg.norm(jnp.sum(normals - target.axis, 0)) / max(n_grasp - 1, 1)
+    return vec.norm(jnp.sum(normals - target.axis, 0)) / max(n_grasp - 1, 1)
 
 
 def _grasp_points(robot: Robot, kin: kinematics.Kinematics, n_grasp: int) -> jnp.ndarray:
@@ -75,10 +75,9 @@ def enveloping_angle(robot: Robot, kin: kinematics.Kinematics, target: tg.Target
     pts = tg.radial(target, _grasp_points(robot, kin, n_grasp))
     axis = target.axis
     helper = jnp.where(jnp.abs(axis[0]) < 0.9, jnp.array([1.0, 0, 0]), jnp.array([0, 1.0, 0]))
-    e1 = jnp.cross(axis, helper)
-    e1 = e1 / jnp.linalg.norm(e1)
-    e2 = jnp.cross(axis, e1)
-    theta = jnp.arctan2(pts @ e2, pts @ e1)
+    e1 = vec.unit(vec.cross(axis, helper))
+    e2 = vec.cross(axis, e1)
+    theta = jnp.arctan2(vec.dot(pts, e2), vec.dot(pts, e1))
     step = jnp.diff(theta)
     step = (step + jnp.pi) % (2 * jnp.pi) - jnp.pi
     return jnp.abs(jnp.sum(step))

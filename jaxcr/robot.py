@@ -101,3 +101,14 @@ class Robot:
         n_links = len(lengths)
         link = (np.arange(self.n_segments)[:, None] * n_links + local[None, :]).reshape(-1)
         return link.astype(np.int32), np.tile(offset, self.n_segments)
+
+    def key_point_slices(self) -> tuple[tuple[int, int], ...]:
+        """``(start, stop)`` of the key points on each link, links base to tip (static).
+
+        Key points are ordered along the backbone, so each link holds a contiguous run.
+        """
+        link, _ = self.key_point_layout()
+        n_links = self.n_segments * (self.joints_per_segment + 1)
+        starts = np.searchsorted(link, np.arange(n_links), side="left")
+        stops = np.searchsorted(link, np.arange(n_links), side="right")
+        return tuple((int(a), int(b)) for a, b in zip(starts, stops))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from jaxcr import struct
+from jaxcr import struct, vec
 
 
 @struct.dataclass
@@ -32,7 +32,7 @@ class Target:
 
 def axial(target: Target, p: jnp.ndarray) -> jnp.ndarray:
     """``(...,)`` signed coordinate of ``p`` along the axis, from the centre (m)."""
-    return jnp.sum((p - target.centre) * target.axis, -1)
+    return vec.dot(p - target.centre, target.axis)
 
 
 def radial(target: Target, p: jnp.ndarray) -> jnp.ndarray:
@@ -47,7 +47,7 @@ def project_on_mid_plane(target: Target, p: jnp.ndarray) -> jnp.ndarray:
 
 
 def _safe_norm(v: jnp.ndarray, eps: float = 1e-12) -> jnp.ndarray:
-    return jnp.sqrt(jnp.sum(v * v, -1) + eps * eps)
+    return vec.norm(v, eps)
 
 
 def cylinder_distance(target: Target, p: jnp.ndarray, expand: jnp.ndarray | float = 0.0):

@@ -1,0 +1,48 @@
+"""Small 3-vector / 3x3-matrix algebra on the last axes, written component by component.
+
+XLA on CPU compiles a reduction over a size-3 axis (``jnp.sum(a * b, -1)``, ``a @ b``
+on 3x3 stacks) into slow loop nests; spelled out per component the same arithmetic
+fuses into one vectorised loop (about 10x faster in the planner's step). Every
+function broadcasts over leading axes.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def dot(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    """``(...,)`` the dot product of ``(..., 3)`` vectors."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def cross(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    """``(..., 3)`` the cross product."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
+def norm(a: jnp.ndarray, eps: float = 0.0) -> jnp.ndarray:
+    """``(...,)`` Euclidean norm; ``eps`` keeps it differentiable and nonzero at 0."""
+    return jnp.sqrt(dot(a, a) + eps * eps)
+
+
+def unit(a: jnp.ndarray, eps: float = 1e-12) -> jnp.ndarray:
+    """``a / |a|`` (with ``eps`` so a zero vector stays finite)."""
+    return a / norm(a, eps)[..., None]
+
+
+def matmul(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    """``(..., 3, 3)`` product of 3x3 matrices."""
+    rows = [
+        jnp.stack([a[..., i, 0] * b[..., 0, j] + a[..., i, 1] * b[..., 1, j]
+                   + a[..., i, 2] * b[..., 2, j] for j in range(3)], -1)
+        for i in range(3)
+    ]
+    return jnp.stack(rows, -2)
+
+
+def matvec(a: jnp.ndarray, v: jnp.ndarray) -> jnp.ndarray:
+    """``(..., 3)`` the product of a 3x3 matrix and a vector."""
+    return jnp.stack([dot(a[..., i, :], v) for i in range(3)], -1)
