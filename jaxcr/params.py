@@ -64,6 +64,8 @@ class Params:
 class Options:
     """Structural choices of the planner; each is one reading of the paper (docs/MODEL.md).
 
+    The defaults are the ``paper_best`` preset (jaxcr.presets).
+
     Attributes:
       n_grasp: grasping segments (eq. 23; 3 for the paper's targets).
       max_steps: planning-step limit (paper: 500).
@@ -90,11 +92,11 @@ class Options:
     n_grasp: int = struct.static_field(default=3)
     max_steps: int = struct.static_field(default=500)
     target_axis: TargetAxis = struct.static_field(default="flipped")
-    posture_form: PostureForm = struct.static_field(default="printed")
+    posture_form: PostureForm = struct.static_field(default="negated")
     posture_normals: PostureNormals = struct.static_field(default="grasping")
-    posture_joints: PostureJoints = struct.static_field(default="all")
+    posture_joints: PostureJoints = struct.static_field(default="grasping")
     attraction_form: AttractionForm = struct.static_field(default="boundary")
-    repulsion_distance: RepulsionDistance = struct.static_field(default="cylinder")
+    repulsion_distance: RepulsionDistance = struct.static_field(default="centre")
     gap_points: GapPoints = struct.static_field(default="backbone")
     joint_limits: JointLimits = struct.static_field(default="clip")
 

@@ -1,6 +1,7 @@
 """Named readings of the paper: each preset is a set of ``Options`` (and ``Params``)
 overrides. ``literal`` takes every equation as printed; ``paper_best`` is the reading
-that best reproduces the paper's Table 3 (chosen by the sweep in docs/MODEL.md).
+that best reproduces the paper's Table 3 (chosen by the sweep in docs/MODEL.md);
+``physical`` is our collision-aware variant, not a reading of the paper.
 """
 
 from __future__ import annotations
@@ -22,11 +23,29 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         },
         "params": {},
     },
-    # the reading that best matches Table 3 (see the variant sweep in docs/MODEL.md)
+    # the reading that best matches Table 3 by the match score of docs/MODEL.md
+    # (chosen from the variant sweep, configs/sweep.yaml)
     "paper_best": {
         "options": {
             "target_axis": "flipped",
-            "posture_form": "printed",
+            "posture_form": "negated",
+            "posture_normals": "grasping",
+            "posture_joints": "grasping",
+            "attraction_form": "boundary",
+            "repulsion_distance": "centre",
+            "gap_points": "backbone",
+            "joint_limits": "clip",
+        },
+        "params": {},
+    },
+    # not a reading of the paper: what a careful implementer would run on hardware --
+    # repulsion from the expanded finite cylinder, the posture term as a torque that
+    # turns the grasping plane's normal onto the axis, and a 0.02 rad cap per step
+    # so the stiff repulsion cannot throw the arm across the joint range in one step
+    "physical": {
+        "options": {
+            "target_axis": "flipped",
+            "posture_form": "torque",
             "posture_normals": "grasping",
             "posture_joints": "all",
             "attraction_form": "boundary",
@@ -34,7 +53,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
             "gap_points": "backbone",
             "joint_limits": "clip",
         },
-        "params": {},
+        "params": {"max_joint_step": 0.02},
     },
 }
 
