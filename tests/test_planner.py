@@ -1,0 +1,168 @@
+"""The planner: one step by hand (eq. 34-35), batching, compaction, statuses, devices."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxcr import fields, kinematics, metrics, planner, scenarios
+from jaxcr.params import Options, Params
+from jaxcr.robot import Robot
+from jaxcr.target import Target
+
+ROBOT = Robot()
+C0 = jnp.array(scenarios.C0_SPATIAL)
+OPTS = Options(max_steps=120)
+
+
+def lane(tree, i):
+    return jax.tree.map(lambda a: jnp.asarray(a[i]), tree)
+
+
+@pytest.fixture(scope="module")
+def box():
+    return scenarios.box_targets(0, np.arange(12))
+
+
+def test_one_step_is_eq35_by_hand(box):
+    t = lane(box.targets, 0)
+    p = Params()
+    s0 = planner.init_state(ROBOT, C0, t)
+    s1 = planner.step(ROBOT, s0, t, p, OPTS)
+    pt = fields.planning_target(t, OPTS)
+    kin = kinematics.forward(ROBOT, C0)
+    f = fields.forces(ROBOT, kin, pt, p, OPTS)
+    jac = kinematics.end_jacobian(ROBOT, C0)
+    jw = jac[3:].at[:, :2].set(0.0)  # posture through the grasping segments (paper_best)
+    kj = kinematics.key_point_jacobians(ROBOT, C0)
+    dq = (f.rot + f.attp) @ jac[:3] + f.atto @ jw + jnp.einsum("ki,kij->j", f.rep, kj)  # eq. (34)
+    q_new = jnp.clip(C0 + p.dt * dq, -ROBOT.q_max, ROBOT.q_max)  # eq. (35) + limits
+    np.testing.assert_allclose(s1.q, q_new, rtol=1e-12, atol=1e-14)
+    assert int(s1.step) == 1 and int(s1.status) == planner.RUNNING
+    np.testing.assert_allclose(s1.gap, metrics.gap(ROBOT, kin, pt, OPTS))
+
+
+def test_finished_lane_does_not_move(box):
+    t = lane(box.targets, 0)
+    s = planner.init_state(ROBOT, C0, t).replace(status=jnp.int32(planner.SUCCESS))
+    s2 = planner.step(ROBOT, s, t, Params(), OPTS)
+    assert jax.tree.all(jax.tree.map(lambda a, b: bool(jnp.all(a == b)), s, s2))
+
+
+def test_success_at_start_when_the_gap_is_already_closed():
+    # a target so large that 2 r_tar exceeds the straight robot's gap (1.17 m)
+    t = Target(jnp.array([0.3, 0.0, 0.6]), jnp.array([0.0, 1.0, 0.0]), jnp.array(0.6), jnp.array(0.5))
+    out = planner.plan(ROBOT, C0, t, Params(), OPTS)
+    assert int(out.status) == planner.SUCCESS and int(out.steps) == 0
+
+
+def test_step_limit_when_nothing_moves(box):
+    t = lane(box.targets, 0)
+    out = planner.plan(ROBOT, C0, t, Params(dt=0.0), Options(max_steps=7))
+    assert int(out.status) == planner.STEP_LIMIT and int(out.steps) == 7
+    np.testing.assert_array_equal(out.q, C0)
+
+
+def test_batched_engine_equals_one_target_plans(box):
+    n = len(box.round)
+    params = jax.tree.map(lambda a: np.full(n, a), Params())
+    params = params.replace(k_atto=np.where(np.arange(n) % 2 == 0, 2.0, 0.0))
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    eng = planner.BatchEngine(ROBOT, OPTS, chunk_steps=16, min_bucket=2)
+    out = eng.run(q0, box.targets, params)
+    plan1 = jax.jit(lambda t, p: planner.plan(ROBOT, C0, t, p, OPTS))
+    for i in range(n):
+        ref = plan1(lane(box.targets, i), lane(params, i))
+        assert out["status"][i] == int(ref.status)
+        assert out["steps"][i] == int(ref.steps)
+        np.testing.assert_allclose(out["q"][i], ref.q, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(out["axis_error"][i], ref.axis_error, rtol=1e-9, atol=1e-12)
+
+
+def test_results_do_not_depend_on_chunking(box):
+    n = len(box.round)
+    params = jax.tree.map(lambda a: np.full(n, a), Params())
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    a = planner.BatchEngine(ROBOT, OPTS, chunk_steps=5, min_bucket=2).run(q0, box.targets, params)
+    b = planner.BatchEngine(ROBOT, OPTS, chunk_steps=200).run(q0, box.targets, params)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_non_finite_lane_stops_alone(box):
+    n = len(box.round)
+    params = jax.tree.map(lambda a: np.full(n, a), Params())
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    clean = planner.BatchEngine(ROBOT, OPTS).run(q0, box.targets, params)
+    bad_params = params.replace(k_rot=params.k_rot.copy())
+    bad_params.k_rot[3] = np.nan  # inject a NaN into one round's field
+    out = planner.BatchEngine(ROBOT, OPTS).run(q0, box.targets, bad_params)
+    assert out["status"][3] == planner.NON_FINITE
+    assert out["steps"][3] == 0 and np.all(np.isfinite(out["q"][3]))
+    others = np.arange(n) != 3
+    for k in out:
+        np.testing.assert_array_equal(out[k][others], clean[k][others], err_msg=k)
+
+
+def test_bucket_sizes_shrink_and_cover():
+    eng = planner.BatchEngine(ROBOT, OPTS, bucket_factor=4, min_bucket=8)
+    sizes = eng.bucket_sizes(2000)
+    assert sizes[0] == 2000 and sizes == sorted(sizes, reverse=True) and sizes[-1] >= 8
+    assert all(a > b for a, b in zip(sizes, sizes[1:]))
+
+
+def test_rollout_agrees_with_plan(box):
+    t = lane(box.targets, 1)
+    p = Params()
+    traj = planner.rollout(ROBOT, C0, t, p, OPTS)
+    out = planner.plan(ROBOT, C0, t, p, OPTS)
+    k = int(out.steps)
+    assert traj.q.shape == (OPTS.max_steps + 1, 8)
+    np.testing.assert_allclose(traj.q[k], out.q, rtol=1e-12)
+    np.testing.assert_array_equal(traj.status[: k + 1], planner.RUNNING)
+    np.testing.assert_allclose(traj.gap[k], out.final_gap, rtol=1e-9)
+
+
+def test_table2_points_run():
+    ts = scenarios.table2_targets()
+    n = 3
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    params = jax.tree.map(lambda a: np.full(n, a), Params())
+    out = planner.BatchEngine(ROBOT, Options()).run(q0, ts.targets, params)
+    assert set(out["status"]) <= {planner.SUCCESS, planner.STEP_LIMIT}
+    assert np.all(np.isfinite(out["axis_error"])) and np.all(out["steps"] > 0)
+
+
+def test_sharded_engine_on_two_devices_matches_one(tmp_path):
+    """The lane axis shards over devices (2 fake CPU devices in a subprocess)."""
+    code = textwrap.dedent(
+        """
+        import jax, numpy as np
+        jax.config.update("jax_enable_x64", True)
+        from jaxcr import planner, scenarios
+        from jaxcr.params import Options, Params
+        from jaxcr.robot import Robot
+        assert jax.device_count() == 2, jax.devices()
+        ts = scenarios.box_targets(0, np.arange(6))
+        n = 6
+        q0 = np.tile(np.asarray(scenarios.C0_SPATIAL), (n, 1))
+        p = jax.tree.map(lambda a: np.full(n, a), Params())
+        o = Options(max_steps=60)
+        two = planner.BatchEngine(Robot(), o).run(q0, ts.targets, p)
+        one = planner.BatchEngine(Robot(), o, devices=jax.devices()[:1]).run(q0, ts.targets, p)
+        for k in one:
+            np.testing.assert_allclose(two[k], one[k], rtol=1e-9, atol=1e-12, err_msg=k)
+        print("OK", planner.BatchEngine(Robot(), o).bucket_sizes(7))
+        """
+    )
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "OK" in res.stdout
+    sizes = eval(res.stdout.split("OK", 1)[1])
+    assert all(s % 2 == 0 for s in sizes)
