@@ -29,6 +29,17 @@ def box():
     return scenarios.box_targets(0, np.arange(12))
 
 
+@pytest.fixture(scope="module")
+def engine():
+    """One compiled engine shared by the tests (12 lanes fit one bucket)."""
+    return planner.BatchEngine(ROBOT, OPTS, chunk_steps=16, min_bucket=16)
+
+
+@pytest.fixture(scope="module")
+def plan1():
+    return jax.jit(lambda t, p: planner.plan(ROBOT, C0, t, p, OPTS))
+
+
 def test_one_step_is_eq35_by_hand(box):
     t = lane(box.targets, 0)
     p = Params()
@@ -68,14 +79,12 @@ def test_step_limit_when_nothing_moves(box):
     np.testing.assert_array_equal(out.q, C0)
 
 
-def test_batched_engine_equals_one_target_plans(box):
+def test_batched_engine_equals_one_target_plans(box, engine, plan1):
     n = len(box.round)
     params = jax.tree.map(lambda a: np.full(n, a), Params())
     params = params.replace(k_atto=np.where(np.arange(n) % 2 == 0, 2.0, 0.0))
     q0 = np.tile(np.asarray(C0), (n, 1))
-    eng = planner.BatchEngine(ROBOT, OPTS, chunk_steps=16, min_bucket=2)
-    out = eng.run(q0, box.targets, params)
-    plan1 = jax.jit(lambda t, p: planner.plan(ROBOT, C0, t, p, OPTS))
+    out = engine.run(q0, box.targets, params)
     for i in range(n):
         ref = plan1(lane(box.targets, i), lane(params, i))
         assert out["status"][i] == int(ref.status)
@@ -84,24 +93,27 @@ def test_batched_engine_equals_one_target_plans(box):
         np.testing.assert_allclose(out["axis_error"][i], ref.axis_error, rtol=1e-9, atol=1e-12)
 
 
-def test_results_do_not_depend_on_chunking(box):
+def test_results_do_not_depend_on_chunking(box, engine):
     n = len(box.round)
     params = jax.tree.map(lambda a: np.full(n, a), Params())
     q0 = np.tile(np.asarray(C0), (n, 1))
-    a = planner.BatchEngine(ROBOT, OPTS, chunk_steps=5, min_bucket=2).run(q0, box.targets, params)
-    b = planner.BatchEngine(ROBOT, OPTS, chunk_steps=200).run(q0, box.targets, params)
+    # 5-step chunks with compaction into buckets of 12 and 4 versus 16-step chunks, one bucket
+    a = planner.BatchEngine(ROBOT, OPTS, chunk_steps=5, bucket_factor=3, min_bucket=4).run(
+        q0, box.targets, params
+    )
+    b = engine.run(q0, box.targets, params)
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-def test_non_finite_lane_stops_alone(box):
+def test_non_finite_lane_stops_alone(box, engine):
     n = len(box.round)
     params = jax.tree.map(lambda a: np.full(n, a), Params())
     q0 = np.tile(np.asarray(C0), (n, 1))
-    clean = planner.BatchEngine(ROBOT, OPTS).run(q0, box.targets, params)
+    clean = engine.run(q0, box.targets, params)
     bad_params = params.replace(k_rot=params.k_rot.copy())
     bad_params.k_rot[3] = np.nan  # inject a NaN into one round's field
-    out = planner.BatchEngine(ROBOT, OPTS).run(q0, box.targets, bad_params)
+    out = engine.run(q0, box.targets, bad_params)
     assert out["status"][3] == planner.NON_FINITE
     assert out["steps"][3] == 0 and np.all(np.isfinite(out["q"][3]))
     others = np.arange(n) != 3
@@ -128,14 +140,12 @@ def test_rollout_agrees_with_plan(box):
     np.testing.assert_allclose(traj.gap[k], out.final_gap, rtol=1e-9)
 
 
-def test_table2_points_run():
+def test_table2_points_run(plan1):
     ts = scenarios.table2_targets()
-    n = 3
-    q0 = np.tile(np.asarray(C0), (n, 1))
-    params = jax.tree.map(lambda a: np.full(n, a), Params())
-    out = planner.BatchEngine(ROBOT, Options()).run(q0, ts.targets, params)
-    assert set(out["status"]) <= {planner.SUCCESS, planner.STEP_LIMIT}
-    assert np.all(np.isfinite(out["axis_error"])) and np.all(out["steps"] > 0)
+    for i in range(3):
+        out = plan1(lane(ts.targets, i), Params())
+        assert int(out.status) in (planner.SUCCESS, planner.STEP_LIMIT)
+        assert np.isfinite(out.axis_error) and int(out.steps) > 0
 
 
 def test_sharded_engine_on_two_devices_matches_one(tmp_path):
