@@ -1,0 +1,68 @@
+"""experiments/analysis.ipynb: committed without outputs, and it runs top to bottom on a
+small result folder (its eq. 37-39 check passes, figures are displayed)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_figures import write_results  # noqa: E402  (the synthetic result folder)
+
+NOTEBOOK = Path(__file__).resolve().parents[1] / "experiments" / "analysis.ipynb"
+
+
+def test_notebook_has_no_outputs():
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nbformat.validate(nb)
+    assert nb.nbformat == 4
+    assert nb.metadata["kernelspec"]["name"] == "python3"
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None, cell.source[:60]
+
+
+def test_notebook_executes(tmp_path, monkeypatch):
+    nbclient = pytest.importorskip("nbclient")
+    results = write_results(tmp_path / "a", clearance_column="min_clearance")
+    other = write_results(tmp_path / "b", seed=1, n_rounds=6)
+    monkeypatch.setenv("JAXCR_RESULTS", str(results))
+    monkeypatch.setenv("JAXCR_COMPARE", str(other))
+    monkeypatch.setenv("JAXCR_NB_WORKSPACE", "0")  # Monte Carlo figures: tested elsewhere
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    client = nbclient.NotebookClient(nb, kernel_name="python3", timeout=300,
+                                     resources={"metadata": {"path": str(NOTEBOOK.parent)}})
+    client.execute()
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
+    assert "summary.csv matches eq. (37)-(39)" in text
+    pngs = [o for o in outputs if o.output_type == "display_data" and "image/png" in o.data]
+    assert len(pngs) >= 4  # Table 3, outcomes, Figure 9, a motion figure
+
+
+def test_notebook_detects_a_wrong_summary(tmp_path, monkeypatch):
+    """The eq. (37)-(39) check fails on a summary.csv that does not match runs.parquet.
+
+    Runs the notebook's cells up to the check in this process (no kernel start-up).
+    """
+    results = write_results(tmp_path / "a", traj_rounds=())
+    summary = results / "summary.csv"
+    text = summary.read_text()
+    assert "paper_best/with_posture,8,0.5," in text
+    row = "paper_best/with_posture,8,"
+    summary.write_text(text.replace(row + "0.5,", row + "0.6,"))
+    monkeypatch.setenv("JAXCR_RESULTS", str(results))
+    monkeypatch.chdir(NOTEBOOK.parent)
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    check = next(i for i, c in enumerate(nb.cells) if "def recompute" in c.source)
+    namespace: dict = {}
+    with pytest.raises(AssertionError, match="success_rate"):
+        for cell in nb.cells[:check + 1]:
+            if cell.cell_type == "code":
+                source = "\n".join(ln for ln in cell.source.splitlines() if not ln.startswith("%"))
+                exec(compile(source, f"<cell {cell.get('id', '?')}>", "exec"), namespace)
+    assert "recompute" in namespace  # it failed in the check, not before
