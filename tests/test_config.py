@@ -1,0 +1,206 @@
+"""Config loading, ``--set`` overrides, validation messages and variant resolution (in-process,
+no planning)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from jaxcr import config as cfg
+from jaxcr import presets
+from jaxcr.params import CHOICES, Params
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+SMALL = """\
+seed: 0
+rounds: 8
+chunk_size: 4
+scenario: {kind: box, r_tar: 0.12}
+options: {max_steps: 100}
+variants:
+  - {name: with_posture, params: {k_atto: 2.0}}
+  - {name: without_posture, params: {k_atto: 0.0}}
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "small.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def error_of(path: Path, overrides: list[str] = ()) -> str:
+    with pytest.raises(cfg.ConfigError) as info:
+        cfg.load_config(path, list(overrides))
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_configs_load_and_resolve(path):
+    config = cfg.load_config(path)
+    variants = cfg.resolve(config)
+    assert config.name == path.stem
+    assert [v.name for v in variants] == config.variant_names()
+    assert all(v.options.n_grasp == 3 for v in variants)  # r_tar 0.12 and 0.16 (eq. 23)
+
+
+def test_table3_config_matches_the_paper():
+    config = cfg.load_config(CONFIGS / "table3.yaml")
+    with_p, without_p = cfg.resolve(config)
+    assert config.n_rounds() == 1000 and config.scenario.kind == "box"
+    assert config.start_configuration() == (0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2)
+    assert (with_p.params.k_atto, without_p.params.k_atto) == (2.0, 0.0)
+    assert with_p.options == without_p.options  # one engine for both
+    assert config.paper["with_posture"].success_rate == 0.978
+    assert config.paper["without_posture"].steps == 208.75
+    literal = cfg.resolve(cfg.load_config(CONFIGS / "table3_literal.yaml"))[0]
+    assert literal.options.repulsion_distance == presets.PRESETS["literal"]["options"]["repulsion_distance"]
+
+
+def test_fixed_scenarios_default_their_round_count():
+    assert cfg.load_config(CONFIGS / "table2.yaml").n_rounds() == 3
+    planar = cfg.load_config(CONFIGS / "planar.yaml")
+    assert planar.n_rounds() == 3 and planar.trajectories.rounds == [0, 1, 2]
+    assert planar.start_configuration() == (0.0, -0.2, 0.0, 0.15, 0.0, 0.15, 0.0, 0.2)
+    assert cfg.load_config(CONFIGS / "planar_016.yaml").scenario.r_tar == 0.16
+
+
+def test_sweep_changes_one_choice_at_a_time():
+    assert (CONFIGS / "sweep.yaml").read_text() == cfg.sweep_yaml(), (
+        "configs/sweep.yaml is stale: regenerate it as jaxcr.config.sweep_yaml() says")
+    config = cfg.load_config(CONFIGS / "sweep.yaml")
+    by_name = {v.name: v for v in cfg.resolve(config)}
+    best = by_name["paper_best/with_posture"].options
+    expected = {"paper_best", "literal"} | {
+        f"{f}={v}" for f, vals in CHOICES.items() for v in vals if v != getattr(best, f)
+    }
+    assert {n.split("/")[0] for n in by_name} == expected
+    for name, v in by_name.items():
+        head, posture = name.split("/")
+        assert v.params.k_atto == (2.0 if posture == "with_posture" else 0.0)
+        if "=" in head:
+            field, value = head.split("=")
+            changed = [f for f in CHOICES if getattr(v.options, f) != getattr(best, f)]
+            assert changed == [field] and getattr(v.options, field) == value
+    assert config.n_rounds() == 200
+
+
+def test_resolution_order(tmp_path, monkeypatch):
+    """preset -> top-level options/params -> variant preset -> variant options/params."""
+    monkeypatch.setitem(presets.PRESETS, "literal", {
+        "options": {"repulsion_distance": "centre", "posture_form": "torque"},
+        "params": {"k_rep": 0.1, "k_rot": 1.5}})
+    monkeypatch.setitem(presets.PRESETS, "paper_best", {
+        "options": {"repulsion_distance": "cylinder"}, "params": {"k_rot": 3.0}})
+    path = write(tmp_path, SMALL.replace(
+        "options: {max_steps: 100}", "options: {max_steps: 100, repulsion_distance: axis}"
+    ).replace(
+        "variants:\n  - {name: with_posture, params: {k_atto: 2.0}}\n"
+        "  - {name: without_posture, params: {k_atto: 0.0}}\n",
+        "preset: literal\nparams: {k_rep: 0.7}\n"
+        "variants:\n"
+        "  - {name: top}\n"
+        "  - {name: re_preset, preset: paper_best}\n"
+        "  - {name: own, preset: paper_best, options: {repulsion_distance: surface},"
+        " params: {k_rot: 0.9}}\n",
+    ))
+    top, re_preset, own = cfg.resolve(cfg.load_config(path))
+    assert top.options.repulsion_distance == "axis"  # top-level options over the preset
+    assert top.options.posture_form == "torque" and top.params.k_rot == 1.5  # the preset
+    assert top.params.k_rep == 0.7  # top-level params over the preset
+    assert re_preset.options.repulsion_distance == "cylinder"  # variant preset over top-level
+    assert re_preset.options.posture_form == "torque"  # not set by the variant preset
+    assert re_preset.params.k_rot == 3.0 and re_preset.params.k_rep == 0.7
+    assert own.options.repulsion_distance == "surface" and own.params.k_rot == 0.9
+    assert own.params.dt == Params().dt and own.options.max_steps == 100
+    assert own.options.n_grasp == 3
+
+
+def test_set_overrides(tmp_path):
+    path = write(tmp_path, SMALL)
+    config = cfg.load_config(path, [
+        "rounds=100", "params.dt=1e-3", "variants.0.params.k_atto=0",
+        "scenario.box.x=[0.2,0.3]", "robot.q_max=1.0", "params.max_joint_step=.inf",
+        "name=other",
+    ])
+    assert config.rounds == 100 and isinstance(config.rounds, int)
+    assert config.params.dt == 1e-3 and isinstance(config.params.dt, float)
+    assert config.variants[0].params.k_atto == 0.0
+    assert config.scenario.box.x == [0.2, 0.3]
+    assert config.name == "other"
+    v = cfg.resolve(config)[0]
+    assert v.robot.q_max == 1.0 and v.params.dt == 1e-3 and math.isinf(v.params.max_joint_step)
+
+
+def test_name_defaults_to_file_stem_and_hash_tracks_changes(tmp_path):
+    path = write(tmp_path, SMALL, "my_run.yaml")
+    a, b = cfg.load_config(path), cfg.load_config(path)
+    assert a.name == "my_run"
+    assert cfg.config_hash(a) == cfg.config_hash(b)
+    assert cfg.config_hash(a) != cfg.config_hash(cfg.load_config(path, ["seed=1"]))
+    assert cfg.config_hash(a) != cfg.config_hash(cfg.load_config(path, ["params.k_rep=0.6"]))
+
+
+def test_yaml_floats_and_duplicate_keys(tmp_path):
+    assert cfg.parse_yaml("a: 1e-3\nb: 2\nc: .inf\nd: -1.5E+2", "x") == {
+        "a": 1e-3, "b": 2, "c": math.inf, "d": -150.0}
+    assert "duplicate key 'rounds'" in error_of(write(tmp_path, SMALL + "rounds: 3\n"))
+
+
+@pytest.mark.parametrize(
+    "overrides, expected",
+    [
+        (["roundz=3"], "roundz: unknown key; did you mean 'rounds'?"),
+        (["scenario.r_tarr=0.1"], "scenario.r_tarr: unknown key; did you mean 'r_tar'?"),
+        (["variants.0.params.k_attoo=1"], "variants.0.params.k_attoo: unknown key; did you mean 'k_atto'?"),
+        (["options.n_grasp=2"], "options.n_grasp: not settable"),
+        (["rounds=abc"], "rounds: expected a valid integer, got 'abc'"),
+        (["rounds=1.5"], "rounds: expected a valid integer, got 1.5"),
+        (["rounds=0"], "rounds: expected a value > 0, got 0"),
+        (["chunk_size=-1"], "chunk_size: expected a value > 0, got -1"),
+        (["options.max_steps=0"], "options.max_steps: expected a value > 0, got 0"),
+        (["params.k_atto=-1"], "params.k_atto: expected a value >= 0.0, got -1"),
+        (["params.dt=0"], "params.dt: expected a value > 0.0, got 0"),
+        (["params.dt=.inf"], "params.dt: expected a finite number, got inf"),
+        (["scenario.r_tar=0.05"], "scenario.r_tar: expected a radius in grasping.r_tar_range"),
+        (["scenario.r_tar=0.3"], "scenario.r_tar: expected a radius that leaves a delivery segment"),
+        (["scenario.box.x=[0.4,0.2]"], "scenario.box.x: expected min <= max, got [0.4, 0.2]"),
+        (["scenario.box.z=[0.4]"], "scenario.box.z: expected a list of at least 2 items, got [0.4]"),
+        (["scenario.axis_angle=[1.0,0.5]"], "scenario.axis_angle: expected min <= max"),
+        (["c0=[0,0]"], "c0: expected 8 joint angles"),
+        (["c0=[0,0,1.2,0,0,0,0,0]"], "c0.2: expected |angle| <= q_max = 1.0472 rad, got 1.2"),
+        (["preset=paper_bets"], "preset: expected 'literal'"),
+        (["variants.1.preset=x"], "variants.1.preset: expected 'literal'"),
+        (["options.posture_form=flipped"], "options.posture_form: expected 'printed', 'negated' or 'torque'"),
+        (["variants.1.name=with_posture"], "variants.1.name: duplicate variant name 'with_posture'"),
+        (["trajectories.variants=[with_postur]"], "trajectories.variants.0: unknown variant 'with_postur'; did you mean 'with_posture'?"),
+        (["trajectories.rounds=[8]"], "trajectories.rounds.0: expected a round in [0, 8), got 8"),
+        (["paper.withposture.steps=3"], "paper.withposture: unknown variant 'withposture'; did you mean 'with_posture'?"),
+        (["precision=float16"], "precision: expected 'float32' or 'float64', got 'float16'"),
+        (["variants=[]"], "variants: expected a list of at least 1 items, got []"),
+        (["rounds"], "--set: expected key.path=value, got 'rounds'"),
+        (["=3"], "--set: expected a non-empty dotted key path, got '=3'"),
+        (["scenario..r_tar=3"], "--set: expected a non-empty dotted key path"),
+        (["variants.2.name=x"], "--set: 'variants.2.name=x': index 2 out of range (variants has 2 items)"),
+        (["variants.first.name=x"], "expected a list index after variants, got 'first'"),
+        (["rounds.x=3"], "--set: 'rounds.x=3': rounds is not a mapping or list"),
+        (["scenario.box.x=[0.2, 0.4"], "--set scenario.box.x: invalid YAML"),
+    ],
+)
+def test_errors_are_one_line_with_the_field(tmp_path, overrides, expected):
+    assert expected in error_of(write(tmp_path, SMALL), overrides)
+
+
+def test_file_errors(tmp_path):
+    assert error_of(tmp_path / "nope.yaml").startswith("config: cannot read")
+    assert error_of(tmp_path).startswith("config: cannot read")  # a directory
+    assert "invalid YAML at line 3, column 5: expected ',' or ']'" in error_of(write(tmp_path, "rounds: 3\nseed: [1, 2\nname: x\n"))
+    assert "expected a mapping at the top level" in error_of(write(tmp_path, "- 1\n- 2\n"))
+    table2 = CONFIGS / "table2.yaml"
+    assert "rounds: expected 3 (scenario.kind table2" in error_of(table2, ["rounds=5"])
+    assert "rounds: expected a positive integer" in error_of(write(tmp_path, "seed: 1\n"))

@@ -1,0 +1,440 @@
+"""The experiment CLI end to end: ``python -m jaxcr.experiment`` in subprocesses.
+
+Failure behaviour: every kind of bad input exits 2 with one ``error: <field>: ...`` line
+and creates nothing. Runs: the smoke config writes every file with the documented
+columns and metadata; an interrupted run resumed equals an uninterrupted one row for
+row; chunk_size does not change any row.
+
+Compiling the planner dominates the cost, so the subprocesses share a persistent JAX
+compilation cache (a temp dir for this module), the cold smoke run starts as soon as
+the module does and runs beside the (import-bound) failure cases, and every run uses
+8-lane batches (2 variants x 4 rounds) except the chunk_size 16 one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from jaxcr import config as cfg
+from jaxcr import experiment, planner, storage
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs" / "smoke.yaml"
+#: the smoke config as the end-to-end runs use it: 24 rounds in 6 parts of 2 x 4 lanes
+E2E = [str(SMOKE), "--set", "rounds=24", "--set", "chunk_size=4", "--quiet"]
+Q_COLS = [f"q_{s}{a}" for s in range(1, 5) for a in "xy"]
+RUN_COLUMNS = [
+    "variant", "round", "seed", "label", "target_x", "target_y", "target_z", "axis_angle",
+    "r_tar", "success", "collision_free", "status", "steps", "axis_error", "final_gap",
+    "min_clearance", "collided", "hit_limit", "max_dq", "enveloping_angle", "enclosed",
+    "plane_offset", *Q_COLS,
+]
+TRAJ_COLUMNS = ["variant", "round", "step", *Q_COLS, "status", "gap", "clearance",
+                "f_rot", "f_attp", "f_atto", "f_rep"]
+METADATA_KEYS = {"config", "config_hash", "variants", "jaxcr_version", "jax_version",
+                 "jaxlib_version", "backend", "device_count", "dtype", "seed", "git_commit",
+                 "git_dirty", "created", "xla_flags", "cpu_fma_disabled"}
+
+
+# ------------------------------------------------------------------------------ helpers
+
+
+class Cli:
+    """``python -m jaxcr.experiment ARGS`` started in the background."""
+
+    def __init__(self, args, cwd, env, extra_env=None):
+        self.args = [sys.executable, "-m", "jaxcr.experiment", *map(str, args)]
+        self.proc = subprocess.Popen(
+            self.args, cwd=cwd, env={**env, **(extra_env or {})}, text=True,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        )
+        self._done = None
+
+    def wait(self, timeout: float = 300) -> subprocess.CompletedProcess:
+        if self._done is None:
+            out, err = self.proc.communicate(timeout=timeout)
+            self._done = subprocess.CompletedProcess(self.args, self.proc.returncode, out, err)
+        return self._done
+
+
+def run_cli(args, cwd, env) -> subprocess.CompletedProcess:
+    return Cli(args, cwd, env).wait(120)
+
+
+def snapshot(folder: Path) -> set[str]:
+    return {str(p.relative_to(folder)) for p in folder.rglob("*")}
+
+
+def read_runs(out: Path) -> pd.DataFrame:
+    return pd.read_parquet(out / "runs.parquet")
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("jax_cache")
+    base = {k: v for k, v in os.environ.items() if k != "JAXCR_TEST_CHUNK_DELAY"}
+    return {
+        **base,
+        "JAX_PLATFORMS": "cpu",
+        "JAX_COMPILATION_CACHE_DIR": str(cache),
+        "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
+        "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0",
+    }
+
+
+#: the kill test's run: 32 rounds in 2 parts of 16 (2 x 16 lanes), no trajectories,
+#: sleeping 1 s after each part; its first part is also the chunk_size 16 evidence
+KILLED = [str(SMOKE), "--set", "rounds=32", "--set", "chunk_size=16",
+          "--set", "trajectories.rounds=[]", "--quiet"]
+
+
+class Background:
+    """Long runs shared by several tests, each started once, on first use: ``full`` (the
+    cold compile) starts with the module; when it is done ``killed`` starts (reusing the
+    compiled programs; SIGTERM as soon as its manifest lists a part)."""
+
+    def __init__(self, root: Path, env: dict):
+        self.root, self.env, self.runs, self.killer = root, env, {}, None
+        self.specs = {"full": E2E, "killed": KILLED}
+
+    def out(self, name: str) -> Path:
+        return self.root / name
+
+    def start(self, name: str) -> None:
+        if name in self.runs:
+            return
+        extra = {"JAXCR_TEST_CHUNK_DELAY": "1.0"} if name == "killed" else None
+        self.runs[name] = Cli([*self.specs[name], "--out", self.out(name)], self.root,
+                              self.env, extra)
+        if name == "killed":
+            self.killer = threading.Thread(target=self._kill_after_first_part, daemon=True)
+            self.killer.start()
+
+    def _kill_after_first_part(self) -> None:
+        proc, out = self.runs["killed"].proc, self.out("killed")
+        deadline = time.monotonic() + 240
+        while proc.poll() is None and time.monotonic() < deadline:
+            manifest = storage.read_manifest(out)
+            if manifest and storage.finished_parts(manifest):
+                proc.send_signal(signal.SIGTERM)
+                return
+            time.sleep(0.05)
+
+    def result(self, name: str) -> subprocess.CompletedProcess:
+        self.start(name)
+        res = self.runs[name].wait()
+        if name == "full":
+            self.start("killed")
+        if name == "killed":
+            self.killer.join()
+        else:
+            assert res.returncode == 0, res.stderr[-3000:]
+        return res
+
+
+@pytest.fixture(scope="module")
+def bg(tmp_path_factory, env):
+    runs = Background(tmp_path_factory.mktemp("runs"), env)
+    runs.start("full")  # cold compile: overlaps the failure cases below
+    yield runs
+    for cli in runs.runs.values():
+        if cli.proc.poll() is None:
+            cli.proc.kill()
+            cli.proc.wait()
+
+
+# ------------------------------------------------------------------------------ failures
+
+def _bad_yaml(cwd: Path) -> list:
+    (cwd / "bad.yaml").write_text("rounds: 8\nscenario: {kind: box, r_tar: 0.12\n")
+    return [cwd / "bad.yaml"]
+
+
+def _out_holds_files(cwd: Path) -> list:
+    out = cwd / "results" / "smoke"  # the default --out of smoke.yaml
+    out.mkdir(parents=True)
+    (out / "runs.parquet").write_bytes(b"someone else's run")
+    return [SMOKE, "--set", "rounds=8"]
+
+
+def _out_holds_other_run(cwd: Path) -> list:
+    out = cwd / "results" / "smoke"
+    out.mkdir(parents=True)
+    storage.write_manifest(out, storage.new_manifest("0" * 64, 4))
+    return [SMOKE, "--resume"]
+
+
+# id -> (setup(cwd) -> CLI args, texts the single stderr line must contain)
+FAILURES = {
+    "unknown_key": (lambda d: [SMOKE, "--set", "scenario.r_tarr=0.1"],
+                    ("error: scenario.r_tarr: unknown key; did you mean 'r_tar'?",)),
+    "wrong_type": (lambda d: [SMOKE, "--set", "rounds=many"],
+                   ("error: rounds: expected a valid integer, got 'many'",)),
+    "r_tar_out_of_range": (lambda d: [SMOKE, "--set", "scenario.r_tar=0.05"],
+                           ("error: scenario.r_tar: expected a radius in grasping.r_tar_range",)),
+    "box_min_above_max": (lambda d: [SMOKE, "--set", "scenario.box.x=[0.4,0.2]"],
+                          ("error: scenario.box.x: expected min <= max, got [0.4, 0.2]",)),
+    "c0_length": (lambda d: [SMOKE, "--set", "c0=[0.1,0.2]"],
+                  ("error: c0: expected 8 joint angles (2 per segment), got [0.1, 0.2]",)),
+    "c0_joint_limit": (lambda d: [SMOKE, "--set", "c0.3=1.5"],
+                       ("error: c0.3: expected |angle| <= q_max = 1.0472 rad, got 1.5",)),
+    "rounds_not_positive": (lambda d: [SMOKE, "--set", "rounds=0"],
+                            ("error: rounds: expected a value > 0, got 0",)),
+    "max_steps_not_positive": (lambda d: [SMOKE, "--set", "options.max_steps=-5"],
+                               ("error: options.max_steps: expected a value > 0, got -5",)),
+    "unknown_preset": (lambda d: [SMOKE, "--set", "variants.0.preset=best"],
+                       ("error: variants.0.preset: expected 'literal'", "got 'best'")),
+    "unknown_variant_name": (lambda d: [SMOKE, "--set", "trajectories.variants=[without]"],
+                             ("error: trajectories.variants.0: unknown variant 'without'; "
+                             "did you mean 'without_posture'?",)),
+    "unknown_option_value": (lambda d: [SMOKE, "--set", "options.repulsion_distance=center"],
+                             ("error: options.repulsion_distance: expected 'centre', 'axis', "
+                             "'surface' or 'cylinder', got 'center'",)),
+    "duplicate_variant": (lambda d: [SMOKE, "--set", "variants.1.name=with_posture"],
+                          ("error: variants.1.name: duplicate variant name 'with_posture'",)),
+    "set_without_equals": (lambda d: [SMOKE, "--set", "rounds"],
+                           ("error: --set: expected key.path=value, got 'rounds'",)),
+    "set_empty_path": (lambda d: [SMOKE, "--set", "=3"],
+                       ("error: --set: expected a non-empty dotted key path, got '=3'",)),
+    "set_bad_index": (lambda d: [SMOKE, "--set", "variants.9.params.k_atto=0"],
+                      ("error: --set: 'variants.9.params.k_atto=0': index 9 out of range",)),
+    "missing_config": (lambda d: [d / "nope.yaml"], ("error: config: cannot read",)),
+    "unreadable_config": (lambda d: [d], ("error: config: cannot read",)),  # a directory
+    "invalid_yaml": (_bad_yaml, ("bad.yaml: invalid YAML at line 3",)),
+    "out_dir_holds_a_run": (_out_holds_files,
+                            ("error: --out: results/smoke already holds a run; pass --resume",)),
+    "resume_other_config": (_out_holds_other_run,
+                            ("error: --out: results/smoke holds a run of a different config",)),
+}
+
+
+#: cases also run as a plain ``python -m jaxcr.experiment`` (the rest use the fork launcher)
+PLAIN = ("unknown_key",)
+
+# Runs each case in its own forked child of one interpreter that has imported the heavy
+# dependencies (jax, pydantic, ...) once: the child executes ``jaxcr.experiment`` as
+# ``__main__`` with the case's argv, cwd and stdout/stderr files, exactly as ``python -m``
+# does, and reports its exit status. Importing jax per case would cost ~2 s each.
+LAUNCHER = r"""
+import json, os, runpy, sys
+import jax, numpy, pandas, pydantic, yaml, tqdm
+import jaxcr.config, jaxcr.storage, jaxcr.grasping, jaxcr.planner, jaxcr.scenarios
+codes = []
+for case in json.load(open(sys.argv[1])):
+    pid = os.fork()
+    if pid == 0:
+        os.chdir(case["cwd"])
+        for fd, name in ((1, "stdout"), (2, "stderr")):
+            os.dup2(os.open(case[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC), fd)
+        sys.argv = ["jaxcr.experiment", *case["args"]]
+        code = 0
+        try:
+            runpy.run_module("jaxcr.experiment", run_name="__main__", alter_sys=True)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 1
+        except BaseException:
+            import traceback; traceback.print_exc(); code = 1
+        sys.stdout.flush(); sys.stderr.flush()
+        os._exit(code)
+    codes.append(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]))
+print(json.dumps(codes))
+"""
+
+
+def _launch_all(cases: dict, root: Path, env: dict) -> dict:
+    """id -> CompletedProcess of each (args, cwd) case, run by the fork launcher."""
+    spec = [{"cwd": str(cwd), "args": [str(a) for a in args],
+             "stdout": str(root / f"{name}.out"), "stderr": str(root / f"{name}.err")}
+            for name, (args, cwd) in cases.items()]
+    (root / "cases.json").write_text(json.dumps(spec))
+    done = subprocess.run([sys.executable, "-c", LAUNCHER, str(root / "cases.json")],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    codes = json.loads(done.stdout.strip().splitlines()[-1])
+    return {
+        name: subprocess.CompletedProcess(args, code, (root / f"{name}.out").read_text(),
+                                          (root / f"{name}.err").read_text())
+        for (name, (args, _)), code in zip(cases.items(), codes)
+    }
+
+
+@pytest.fixture(scope="module")
+def failures(tmp_path_factory, env, bg):
+    """Run every failure case; returns id -> (result, cwd, files before)."""
+    root = tmp_path_factory.mktemp("failures")
+    cases, before = {}, {}
+    for name, (setup, _) in FAILURES.items():
+        for how in ("fork", "plain") if name in PLAIN else ("fork",):
+            cwd = root / f"{name}-{how}"
+            cwd.mkdir()
+            cases[f"{name}-{how}"] = (setup(cwd), cwd)
+            before[f"{name}-{how}"] = snapshot(cwd)
+    plain = {k: Cli(*cases[k], env) for k in cases if k.endswith("-plain")}
+    results = _launch_all({k: v for k, v in cases.items() if k.endswith("-fork")}, root, env)
+    results.update({k: cli.wait(120) for k, cli in plain.items()})
+    return {k: (results[k], cases[k][1], before[k]) for k in cases}
+
+
+@pytest.mark.parametrize("name", [f"{n}-{how}" for n in FAILURES
+                                  for how in (("fork", "plain") if n in PLAIN else ("fork",))])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(failures, name):
+    res, cwd, before = failures[name]
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2, res.stderr
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0].startswith("error: ")
+    for part in FAILURES[name.rsplit("-", 1)[0]][1]:
+        assert part in lines[0]
+    assert res.stdout == ""
+    assert snapshot(cwd) == before
+
+
+# ------------------------------------------------------------------------------ runs
+
+
+@pytest.mark.slow
+def test_smoke_run_writes_every_file(bg):
+    res = bg.result("full")
+    out = bg.out("full")
+    assert "| with_posture | 24 |" in res.stdout and "| without_posture | 24 |" in res.stdout
+    files = snapshot(out)
+    assert {"manifest.json", "runs.parquet", "trajectories.parquet", "summary.csv",
+            "summary.md"} <= files
+    assert {f"parts/part-{i:05d}.parquet" for i in range(6)} <= files
+    manifest = storage.read_manifest(out)
+    assert manifest["complete"] and storage.finished_parts(manifest) == set(range(6))
+
+    runs = read_runs(out)
+    assert list(runs.columns) == RUN_COLUMNS
+    assert len(runs) == 48
+    assert list(runs["variant"].unique()) == ["with_posture", "without_posture"]
+    assert (runs.groupby("variant")["round"].apply(list) == [list(range(24))] * 2).all()
+    flags = {"success", "collision_free", "collided", "hit_limit", "enclosed"}
+    ints, strings = {"round", "seed", "steps"}, {"variant", "label", "status"}
+    for col in RUN_COLUMNS:
+        if col in flags:
+            assert runs[col].dtype == bool, col
+        elif col in ints:
+            assert runs[col].dtype == np.int64, col
+        elif col in strings:
+            assert runs[col].map(type).eq(str).all(), col
+        else:
+            assert runs[col].dtype == np.float64, col
+    assert set(runs["status"]) <= set(planner.STATUS_NAMES)
+    assert (runs["success"] == (runs["status"] == "success")).all()
+    assert (runs["collision_free"] == (runs["success"] & ~runs["collided"])).all()
+    assert (runs["enclosed"] == (runs["enveloping_angle"] > math.pi)).all()
+    assert (runs["r_tar"] == 0.12).all() and (runs["steps"] <= 150).all()
+
+    meta = storage.read_metadata(out / "runs.parquet")
+    assert METADATA_KEYS <= set(meta)
+    assert meta["config"]["rounds"] == 24 and meta["config"]["chunk_size"] == 4  # --set
+    assert [v["name"] for v in meta["variants"]] == ["with_posture", "without_posture"]
+    assert [v["params"]["k_atto"] for v in meta["variants"]] == [2.0, 0.0]
+    assert all(v["options"]["n_grasp"] == 3 and v["options"]["max_steps"] == 150
+               for v in meta["variants"])
+    assert meta["dtype"] == "float64" and meta["backend"] == "cpu" and meta["seed"] == 0
+    assert meta["cpu_fma_disabled"] is True
+
+    summary = pd.read_csv(out / "summary.csv")
+    assert list(summary["variant"]) == ["with_posture", "without_posture"]
+    assert list(summary["rounds"]) == [24, 24]
+    ours = runs.groupby("variant", sort=False)["success"].mean().to_numpy()
+    np.testing.assert_allclose(summary["success_rate"], ours)
+    assert summary[["paper_success_rate", "paper_axis_error", "paper_steps"]].isna().all().all()
+    assert (out / "summary.md").read_text().startswith("| variant | rounds | success (ours) |")
+
+
+@pytest.mark.slow
+def test_trajectories_stop_where_the_plan_stopped(bg):
+    bg.result("full")
+    out = bg.out("full")
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    runs = read_runs(out).set_index(["variant", "round"])
+    assert list(traj.columns) == TRAJ_COLUMNS
+    assert storage.read_metadata(out / "trajectories.parquet")["config_hash"]
+    assert sorted(set(zip(traj["variant"], traj["round"]))) == [
+        ("with_posture", 0), ("with_posture", 1), ("without_posture", 0), ("without_posture", 1)]
+    for (variant, rnd), t in traj.groupby(["variant", "round"]):
+        run = runs.loc[(variant, rnd)]
+        assert list(t["step"]) == list(range(len(t)))
+        assert (t["status"].iloc[:-1] == "running").all()
+        assert t["status"].iloc[-1] == run["status"]
+        assert t["step"].iloc[-1] == run["steps"]
+        np.testing.assert_allclose(t[Q_COLS].iloc[-1].to_numpy(float),
+                                   run[Q_COLS].to_numpy(float), rtol=0, atol=1e-9)
+
+
+def test_round_targets_depend_on_seed_and_round_only(bg):
+    config = cfg.load_config(SMOKE, ["rounds=24"])
+    robot = cfg.make_robot(config)
+    seed0 = experiment.scenario_targets(config, robot, np.arange(24))
+    again = experiment.scenario_targets(config, robot, np.arange(24))
+    subset = experiment.scenario_targets(config, robot, np.array([5, 17]))
+    other = experiment.scenario_targets(cfg.load_config(SMOKE, ["rounds=24", "seed=1"]),
+                                        robot, np.arange(24))
+    np.testing.assert_array_equal(seed0.targets.centre, again.targets.centre)
+    np.testing.assert_array_equal(seed0.targets.centre[[5, 17]], subset.targets.centre)
+    assert not np.isclose(seed0.targets.centre, other.targets.centre).any()
+    assert not np.isclose(seed0.axis_angle, other.axis_angle).any()
+    bg.result("full")
+    runs = read_runs(bg.out("full"))
+    first = runs[runs["variant"] == "with_posture"]
+    np.testing.assert_array_equal(first["target_x"], seed0.targets.centre[:, 0])
+    np.testing.assert_array_equal(first["axis_angle"], seed0.axis_angle)
+
+
+def _killed(bg) -> Path:
+    bg.result("full")
+    res = bg.result("killed")
+    assert res.returncode == 128 + signal.SIGTERM, res.stderr[-3000:]
+    assert "rerun with --resume" in res.stderr and "Traceback" not in res.stderr
+    return bg.out("killed")
+
+
+@pytest.mark.slow
+def test_chunk_size_does_not_change_rows(bg):
+    """The killed run's first part (chunk_size 16) equals the same rounds of ``full``
+    (chunk_size 4): bitwise, though the rounds ran in batches of 32 lanes, not 8."""
+    out = _killed(bg)
+    manifest = storage.read_manifest(out)
+    big = storage.read_part(out, manifest, 0)
+    small = read_runs(bg.out("full"))
+    small = small[small["round"] < 16].reset_index(drop=True)
+    assert manifest["parts"]["0"]["rows"] == 32
+    pd.testing.assert_frame_equal(experiment.sort_runs(big, ["with_posture", "without_posture"]),
+                                  small, check_exact=True)
+
+
+@pytest.mark.slow
+def test_killed_run_resumes_to_the_same_rows(bg, env):
+    out = _killed(bg)
+    manifest = storage.read_manifest(out)
+    assert storage.finished_parts(manifest) == {0} and not manifest["complete"]
+    assert not (out / "runs.parquet").exists()  # never a partial join
+    entry = manifest["parts"]["0"]
+    assert storage.sha256_file(out / entry["file"]) == entry["sha256"]
+    assert not list(out.rglob(".tmp-*"))
+
+    resumed = run_cli([*KILLED, "--out", out, "--resume"], bg.root, env)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "| with_posture | 32 |" in resumed.stdout
+    assert storage.read_manifest(out)["complete"]
+    assert storage.read_manifest(out)["parts"]["0"] == entry  # kept, not recomputed
+    # row for row the uninterrupted run's (rounds 0-23 of the resumed part 1 included)
+    runs = read_runs(out)
+    assert len(runs) == 64
+    common = runs[runs["round"] < 24].reset_index(drop=True)
+    pd.testing.assert_frame_equal(common, read_runs(bg.out("full")), check_exact=True)
