@@ -628,10 +628,11 @@ def config_hash(config: Config) -> str:
 # ------------------------------------------------------------------------------ the sweep config
 
 
-def sweep_yaml(rounds: int = 200, base: str = "paper_best") -> str:
+def sweep_yaml(rounds: int = 1000, base: str = "paper_best") -> str:
     """Text of ``configs/sweep.yaml``: every open choice of ``params.CHOICES`` changed alone
-    from preset ``base`` (one variant per other value), plus the ``literal`` and ``base``
-    presets, each with (k_atto = 2) and without (k_atto = 0) the posture field.
+    from preset ``base`` (one variant per other value), the step length ``dt`` halved and
+    doubled and a per-step cap, plus the ``literal``, ``physical`` and ``base`` presets;
+    each with (k_atto = 2) and without (k_atto = 0) the posture field.
 
     Regenerate the file when CHOICES or the presets change::
 
@@ -650,14 +651,20 @@ def sweep_yaml(rounds: int = 200, base: str = "paper_best") -> str:
         "c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]", f"preset: {base}", "variants:",
     ]
 
-    def both(name: str, extra: str) -> None:
+    def both(name: str, extra: str, params: str = "") -> None:
         for posture, k in (("with_posture", 2.0), ("without_posture", 0.0)):
-            lines.append(f"  - {{name: {name}/{posture}{extra}, params: {{k_atto: {k}}}}}")
+            lines.append(
+                f"  - {{name: {name}/{posture}{extra}, params: {{k_atto: {k}{params}}}}}"
+            )
 
     both(base, "")
     both("literal", ", preset: literal")
+    both("physical", ", preset: physical")
     for field, values in CHOICES.items():
         for value in values:
             if value != best.get(field):
                 both(f"{field}={value}", f", options: {{{field}: {value}}}")
+    for dt in ("2.5e-4", "1.0e-3"):
+        both(f"dt={dt}", "", f", dt: {dt}")
+    both("max_joint_step=0.02", "", ", max_joint_step: 0.02")
     return "\n".join(lines) + "\n"

@@ -76,18 +76,26 @@ def test_sweep_changes_one_choice_at_a_time():
     config = cfg.load_config(CONFIGS / "sweep.yaml")
     by_name = {v.name: v for v in cfg.resolve(config)}
     best = by_name["paper_best/with_posture"].options
-    expected = {"paper_best", "literal"} | {
+    numeric = {"dt=2.5e-4": ("dt", 2.5e-4), "dt=1.0e-3": ("dt", 1.0e-3),
+               "max_joint_step=0.02": ("max_joint_step", 0.02)}
+    expected = {"paper_best", "literal", "physical"} | set(numeric) | {
         f"{f}={v}" for f, vals in CHOICES.items() for v in vals if v != getattr(best, f)
     }
     assert {n.split("/")[0] for n in by_name} == expected
+    best_params = by_name["paper_best/with_posture"].params
     for name, v in by_name.items():
         head, posture = name.split("/")
         assert v.params.k_atto == (2.0 if posture == "with_posture" else 0.0)
-        if "=" in head:
+        changed = [f for f in CHOICES if getattr(v.options, f) != getattr(best, f)]
+        if head in numeric:
+            field, value = numeric[head]
+            assert changed == [] and getattr(v.params, field) == value
+            assert v.params.replace(**{field: getattr(best_params, field)}).replace(
+                k_atto=best_params.k_atto) == best_params
+        elif "=" in head:
             field, value = head.split("=")
-            changed = [f for f in CHOICES if getattr(v.options, f) != getattr(best, f)]
             assert changed == [field] and getattr(v.options, field) == value
-    assert config.n_rounds() == 200
+    assert config.n_rounds() == 1000
 
 
 def test_resolution_order(tmp_path, monkeypatch):
