@@ -1,0 +1,88 @@
+"""The variant sweep against Table 3: one row per reading, with a match score.
+
+    python experiments/sweep_table.py results/sweep
+
+Reads ``summary.csv`` of a sweep folder (variants named ``<reading>/with_posture`` and
+``<reading>/without_posture``) and prints a markdown table: per reading, our success
+rate, collision-free rate, mean axis error and mean steps for both methods, and the
+match score to the paper's Table 3,
+
+    score = sum over the two methods of |d success| / 0.05 + |d axis error| / 0.05
+            + |d steps| / 20,
+
+i.e. the distance in units of "5 points of success rate, 0.05 of axis error, 20
+steps" -- what a reader would call a match. Rows are sorted by score; the lowest is
+the reading that best reproduces the paper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+PAPER = {  # Table 3, row labels as the prose reads them (shared/paper/NOTES.md)
+    "with_posture": (0.978, 0.16029, 113.16),
+    "without_posture": (0.726, 0.51197, 208.75),
+}
+SCALE = (0.05, 0.05, 20.0)
+
+
+def score(row_with: pd.Series, row_without: pd.Series) -> float:
+    total = 0.0
+    for row, key in ((row_with, "with_posture"), (row_without, "without_posture")):
+        ours = (row.success_rate, row.axis_error, row.steps)
+        for o, p, s in zip(ours, PAPER[key], SCALE):
+            total += abs(o - p) / s if pd.notna(o) else 100.0
+    return total
+
+
+def table(summary: pd.DataFrame) -> pd.DataFrame:
+    s = summary.assign(
+        reading=summary.variant.str.rsplit("/", n=1).str[0],
+        method=summary.variant.str.rsplit("/", n=1).str[1],
+    )
+    rows = []
+    for reading, g in s.groupby("reading", sort=False):
+        w = g[g.method == "with_posture"].iloc[0]
+        wo = g[g.method == "without_posture"].iloc[0]
+        rows.append({
+            "reading": reading,
+            "succ w": w.success_rate, "cf w": w.collision_free_rate,
+            "err w": w.axis_error, "steps w": w.steps,
+            "succ w/o": wo.success_rate, "cf w/o": wo.collision_free_rate,
+            "err w/o": wo.axis_error, "steps w/o": wo.steps,
+            "score": score(w, wo),
+        })
+    return pd.DataFrame(rows).sort_values("score", kind="stable")
+
+
+def markdown(df: pd.DataFrame) -> str:
+    fmt = {"succ w": "{:.1%}", "cf w": "{:.1%}", "succ w/o": "{:.1%}", "cf w/o": "{:.1%}",
+           "err w": "{:.3f}", "err w/o": "{:.3f}", "steps w": "{:.1f}", "steps w/o": "{:.1f}",
+           "score": "{:.1f}"}
+    head = "| " + " | ".join(df.columns) + " |"
+    lines = [head, "|" + "---|" * len(df.columns)]
+    p = ["**paper (Table 3)**", "97.8%", "–", "0.160", "113.2", "72.6%", "–", "0.512", "208.8", "0"]
+    lines.append("| " + " | ".join(p) + " |")
+    for _, r in df.iterrows():
+        cells = [str(r[c]) if c == "reading" else
+                 ("–" if pd.isna(r[c]) else fmt[c].format(r[c])) for c in df.columns]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder")
+    args = ap.parse_args()
+    path = Path(args.folder) / "summary.csv"
+    if not path.is_file():
+        sys.exit(f"error: {args.folder}: no summary.csv (run configs/sweep.yaml first)")
+    print(markdown(table(pd.read_csv(path))))
+
+
+if __name__ == "__main__":
+    main()
