@@ -162,3 +162,27 @@ def test_fields_are_jittable_and_vmappable_over_params():
     assert dq.shape == (3, 8)
     # linear in K_rot: dq(2) - dq(1) == dq(1) - dq(0)
     np.testing.assert_allclose(dq[2] - dq[1], dq[1] - dq[0], atol=1e-10)
+
+
+def test_posture_field_alone_torque_aligns_printed_turns_sideways():
+    """docs/MODEL.md: with only the posture field, ``torque`` turns the grasping plane
+    onto the axis; the printed form first turns it away (a sideways rotation)."""
+    from jaxcr import metrics, planner
+
+    q = jnp.array([0.0, 0.6, 0.0, 0.6, 0.0, 0.6, 0.0, 0.6])  # a planar curl about +y
+    ang = 0.3
+    # tiny radius: the gap test never ends the plan; axis tilted 0.3 rad from the curl's
+    t = Target(jnp.array([0.3, 0.0, 0.4]), jnp.array([-np.sin(ang), np.cos(ang), 0.0]),
+               jnp.array(0.001), jnp.array(0.5))
+    p = P.replace(k_rot=0.0, k_attp=0.0, k_rep=0.0)
+    errs = {}
+    for form in ("torque", "printed"):
+        o = Options(posture_form=form, posture_joints="all", max_steps=10**6)
+        s0 = planner.init_state(ROBOT, q, t)
+        s = jax.jit(lambda s: planner.advance(ROBOT, s, t, p, o, 100))(s0)
+        pt = fields.planning_target(t, o)
+        err = lambda qq: float(metrics.axis_error(ROBOT, kinematics.forward(ROBOT, qq), pt, 3))  # noqa: E731
+        errs[form] = (err(q), err(s.q))
+    assert abs(errs["torque"][0] - 2 * np.sin(ang / 2)) < 1e-6
+    assert errs["torque"][1] < 0.3 * errs["torque"][0]
+    assert errs["printed"][1] > errs["printed"][0]
