@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from jaxcr import cli
 from jaxcr import config as cfg
 from jaxcr import storage
 
@@ -527,16 +528,8 @@ def run(config: cfg.Config, out_dir: str | Path, resume: bool = False,
 # ------------------------------------------------------------------------------ CLI
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit status 2."""
-
-    def error(self, message: str):  # type: ignore[override]
-        print(f"error: {message} (see --help)", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m jaxcr.experiment", description=__doc__.split("\n\n")[0])
+    p = cli.Parser(prog="python -m jaxcr.experiment", description=__doc__.split("\n\n")[0])
     p.add_argument("config", help="YAML config file (see configs/)")
     p.add_argument("--out", help="output directory (default: results/<name>/)")
     p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",

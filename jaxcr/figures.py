@@ -36,6 +36,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from jaxcr import cli
+
 DPI = 150
 #: One colour per segment, base to tip (cycled for more segments).
 SEGMENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -1051,16 +1053,8 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
 # ------------------------------------------------------------------------------ CLI
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit status 2."""
-
-    def error(self, message: str):  # type: ignore[override]
-        print(f"error: {message} (see --help)", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m jaxcr.figures",
+    p = cli.Parser(prog="python -m jaxcr.figures",
                 description="Render the figures of a result folder (jaxcr.experiment).")
     p.add_argument("results_dir", metavar="RESULTS_DIR", help="folder with runs.parquet")
     p.add_argument("--out", help="output folder (default: RESULTS_DIR/figures)")
