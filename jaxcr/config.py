@@ -217,10 +217,19 @@ class Engine(_Model):
     cpu_fma: bool = False
 
 
-class Trajectories(_Model):
-    """Rounds (and variants; empty = all) recorded step by step; no rounds = off."""
+#: At most this many recorded rounds per config (memory bound, see ``Trajectories``).
+MAX_TRAJECTORY_ROUNDS = 256
 
-    rounds: list[Annotated[int, Field(ge=0)]] = []
+
+class Trajectories(_Model):
+    """Rounds (and variants; empty = all) recorded step by step; no rounds = off.
+
+    Memory: ``(max_steps + 1) x (2 n_segments + 7)`` numbers per recorded (variant, round)
+    -- 60 kB in float64 for the paper's robot and 500 steps -- so at most
+    ``MAX_TRAJECTORY_ROUNDS`` = 256 rounds (15 MB per variant) may be recorded.
+    """
+
+    rounds: Annotated[list[Annotated[int, Field(ge=0)]], Field(max_length=MAX_TRAJECTORY_ROUNDS)] = []
     variants: list[str] = []
 
 

@@ -212,3 +212,9 @@ def test_file_errors(tmp_path):
     table2 = CONFIGS / "table2.yaml"
     assert "rounds: expected 3 (scenario.kind table2" in error_of(table2, ["rounds=5"])
     assert "rounds: expected a positive integer" in error_of(write(tmp_path, "seed: 1\n"))
+
+
+def test_trajectory_recording_is_bounded():
+    rounds = list(range(cfg.MAX_TRAJECTORY_ROUNDS + 1))
+    with pytest.raises(Exception, match="at most 256"):
+        cfg.load_config(CONFIGS / "smoke.yaml", [f"trajectories.rounds={rounds}"])
