@@ -35,8 +35,8 @@ variants:
   - {name: repulsion_distance=surface/without_posture, options: {repulsion_distance: surface}, params: {k_atto: 0.0}}
   - {name: repulsion_distance=cylinder/with_posture, options: {repulsion_distance: cylinder}, params: {k_atto: 2.0}}
   - {name: repulsion_distance=cylinder/without_posture, options: {repulsion_distance: cylinder}, params: {k_atto: 0.0}}
-  - {name: gap_points=inner/with_posture, options: {gap_points: inner}, params: {k_atto: 2.0}}
-  - {name: gap_points=inner/without_posture, options: {gap_points: inner}, params: {k_atto: 0.0}}
+  - {name: gap_points=backbone/with_posture, options: {gap_points: backbone}, params: {k_atto: 2.0}}
+  - {name: gap_points=backbone/without_posture, options: {gap_points: backbone}, params: {k_atto: 0.0}}
   - {name: joint_limits=none/with_posture, options: {joint_limits: none}, params: {k_atto: 2.0}}
   - {name: joint_limits=none/without_posture, options: {joint_limits: none}, params: {k_atto: 0.0}}
   - {name: dt=2.5e-4/with_posture, params: {k_atto: 2.0, dt: 2.5e-4}}

@@ -97,7 +97,7 @@ class Options:
     posture_joints: PostureJoints = struct.static_field(default="grasping")
     attraction_form: AttractionForm = struct.static_field(default="boundary")
     repulsion_distance: RepulsionDistance = struct.static_field(default="centre")
-    gap_points: GapPoints = struct.static_field(default="backbone")
+    gap_points: GapPoints = struct.static_field(default="inner")
     joint_limits: JointLimits = struct.static_field(default="clip")
 
 

@@ -33,7 +33,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
             "posture_joints": "grasping",
             "attraction_form": "boundary",
             "repulsion_distance": "centre",
-            "gap_points": "backbone",
+            "gap_points": "inner",
             "joint_limits": "clip",
         },
         "params": {},
