@@ -30,6 +30,7 @@ def main() -> None:
     ap.add_argument("--python", type=int, default=4, help="lanes for the Python step loop")
     ap.add_argument("--x64", action="store_true", help="float64 (default float32)")
     ap.add_argument("--chunk-steps", type=int, default=32)
+    ap.add_argument("--bucket-factor", type=int, default=4)
     args = ap.parse_args()
     if args.x64:
         jax.config.update("jax_enable_x64", True)
@@ -56,7 +57,9 @@ def main() -> None:
 
     print(f"backend {jax.default_backend()}, devices {jax.device_count()}, dtype {np.dtype(dtype).name}")
     # ---- batched
-    engine = planner.BatchEngine(robot, options, chunk_steps=args.chunk_steps)
+    engine = planner.BatchEngine(
+        robot, options, chunk_steps=args.chunk_steps, bucket_factor=args.bucket_factor
+    )
     t0 = time.perf_counter()
     engine.run(q0, targets, params)
     first = time.perf_counter() - t0

@@ -240,26 +240,29 @@ def key_point_jacobian_transpose(
     q = _check_q(robot, q)
     kin = forward(robot, q) if kin is None else kin
     moments = vec.cross(kin.key_points, forces)  # (..., K, 3) P_i x F_i
-    # Sum the points in groups of g (g divides every link's point count, so a group
-    # never straddles a joint), then accumulate the groups from the tip: each joint
-    # reads the suffix sum starting at its first distal group. (A cumsum or a 0/1
-    # contraction over all K points is several times slower on CPU.)
+    # Distal sums, component-major (..., 3, K) so reductions run over the minor axis:
+    # sum the points in groups of g (g divides every link's point count, so a group never
+    # straddles a joint), accumulate the groups from the tip, and let each joint read the
+    # suffix sum at its first distal group. (A cumsum or a 0/1 contraction over all K
+    # points is several times slower on CPU.)
     counts = [b - a for a, b in robot.key_point_slices()]
     g = int(np.gcd.reduce([c for c in counts if c > 0]))
     n_groups = robot.n_key_points // g
-    group = lambda x: jnp.sum(x.reshape(x.shape[:-2] + (n_groups, g, 3)), axis=-2)  # noqa: E731
-    gf, gm = group(forces), group(moments)
     first = np.searchsorted(
         _joints_before_key_points(robot), np.arange(robot.n_joints), side="right"
     ) // g
-    suffix_f, suffix_m = {}, {}
-    acc_f = acc_m = jnp.zeros_like(gf[..., 0, :])
-    for k in range(n_groups - 1, -1, -1):
-        acc_f = acc_f + gf[..., k, :]
-        acc_m = acc_m + gm[..., k, :]
-        suffix_f[k], suffix_m[k] = acc_f, acc_m
-    total_f = jnp.stack([suffix_f[int(k)] for k in first], axis=-2)  # (..., N, 3)
-    moment = jnp.stack([suffix_m[int(k)] for k in first], axis=-2) - vec.cross(kin.joints, total_f)
+
+    def distal(x):  # (..., K, 3) -> (..., N, 3)
+        grouped = jnp.sum(jnp.swapaxes(x, -1, -2).reshape(x.shape[:-2] + (3, n_groups, g)), -1)
+        acc, suffix = jnp.zeros_like(grouped[..., 0]), {}
+        for k in range(n_groups - 1, -1, -1):
+            acc = acc + grouped[..., k]
+            suffix[k] = acc
+        return jnp.stack([suffix[int(k)] for k in first], axis=-2)
+
+    total_f = distal(forces)
+    moment = distal(moments)
+    moment = moment - vec.cross(kin.joints, total_f)
     gx = vec.dot(kin.x_axes, moment)[..., None, :]
     gy = vec.dot(kin.y_axes, moment)[..., None, :]
     return _couple(robot, gx, gy)[..., 0, :]
