@@ -186,3 +186,17 @@ def test_posture_field_alone_torque_aligns_printed_turns_sideways():
     assert abs(errs["torque"][0] - 2 * np.sin(ang / 2)) < 1e-6
     assert errs["torque"][1] < 0.3 * errs["torque"][0]
     assert errs["printed"][1] > errs["printed"][0]
+
+
+def test_flipped_axis_matches_the_curl_of_c0_at_table2_points():
+    """docs/MODEL.md (target_axis): at C0 the eq. (31) normals point along the flipped
+    axis (axis error < 1) and against the axis as given (> 1.7) for P1-P3."""
+    from jaxcr import metrics, scenarios
+
+    kin = kinematics.forward(ROBOT, jnp.array(scenarios.C0_SPATIAL))
+    ts = scenarios.table2_targets()
+    for i in range(3):
+        t = jax.tree.map(lambda a: jnp.asarray(a[i]), ts.targets)
+        err = {a: float(metrics.axis_error(ROBOT, kin, fields.planning_target(t, Options(target_axis=a)), 3))
+               for a in ("flipped", "as_given")}
+        assert err["flipped"] < 1.0 < 1.7 < err["as_given"]
