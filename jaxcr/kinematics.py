@@ -253,7 +253,12 @@ def key_point_jacobian_transpose(
     ) // g
 
     def distal(x):  # (..., K, 3) -> (..., N, 3)
-        grouped = jnp.sum(jnp.swapaxes(x, -1, -2).reshape(x.shape[:-2] + (3, n_groups, g)), -1)
+        parts = jnp.swapaxes(x, -1, -2).reshape(x.shape[:-2] + (3, n_groups, g))
+        # explicit adds, not a reduce: a fixed summation order whatever the batch shape,
+        # so a lane's result does not depend on which lanes share its batch
+        grouped = parts[..., 0]
+        for j in range(1, g):
+            grouped = grouped + parts[..., j]
         acc, suffix = jnp.zeros_like(grouped[..., 0]), {}
         for k in range(n_groups - 1, -1, -1):
             acc = acc + grouped[..., k]
