@@ -16,8 +16,6 @@ from jaxcr import kinematics, target as tg, vec
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
-_EPS = 1e-12
-
 
 def _unit(v: jnp.ndarray) -> jnp.ndarray:
     return vec.unit(v, 1e-12)

@@ -1,7 +1,6 @@
 """Kinematics (eq. 1-19) against roboticstoolbox-python, autodiff, finite differences,
 and geometric properties (hypothesis)."""
 
-import functools
 import math
 
 import jax

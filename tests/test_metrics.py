@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxcr import fields, kinematics, metrics
+from jaxcr import kinematics, metrics
 from jaxcr.params import Options
 from jaxcr.robot import Robot
 from jaxcr.target import Target
