@@ -171,7 +171,13 @@ def r_prime(robot: Robot, r_tar, method: str = "taylor", n: int | None = None) -
     and 0.0540 m (0.16 m): the target's centre may lie anywhere within r' of
     ``O_grasp`` in the grasping plane.
     """
-    return r_grasp(robot, r_tar, method, n) - robot.r_cr - jnp.asarray(r_tar)
+    return torus_radii(robot, r_tar, method, n)[1]
+
+
+def torus_radii(robot: Robot, r_tar, method: str = "taylor", n: int | None = None):
+    """``(r_grasp, r')`` (m): the grasping workspace torus's major and minor radii."""
+    rg = r_grasp(robot, r_tar, method, n)
+    return rg, rg - robot.r_cr - jnp.asarray(r_tar)
 
 
 def r_tar_range(robot: Robot) -> tuple[float, float]:
@@ -261,8 +267,8 @@ def torus_points(
     Returns:
       ``(F, P, 3)`` points in the base frame (m).
     """
-    rg = r_grasp(robot, r_tar, method)
-    return _torus_points(frames, rg, rg - robot.r_cr - r_tar, beta, gamma, radius_scale)
+    rg, rp = torus_radii(robot, r_tar, method)
+    return _torus_points(frames, rg, rp, beta, gamma, radius_scale)
 
 
 @jax.jit
@@ -448,8 +454,7 @@ def in_workspace(
       ``(inside, min_distance)``: scalar bool and float (m) JAX arrays.
     """
     n_del = n_arr(robot, r_tar)
-    rg = r_grasp(robot, r_tar, method)
-    rp = rg - robot.r_cr - r_tar
+    rg, rp = torus_radii(robot, r_tar, method)
     d = _min_torus_distance(
         robot, jnp.asarray(point, dtype=jnp.result_type(float)), key, rg, lr,
         n_del=n_del, n_samples=n_samples, refine_steps=refine_steps, n_refine=n_refine,
@@ -474,8 +479,7 @@ def in_workspace_batch(
     """
     points = jnp.asarray(points, dtype=jnp.result_type(float))
     n_del = n_arr(robot, r_tar)
-    rg = r_grasp(robot, r_tar, method)
-    rp = rg - robot.r_cr - r_tar
+    rg, rp = torus_radii(robot, r_tar, method)
     keys = jax.random.split(key, points.shape[0])
     fn = functools.partial(
         _min_torus_distance, n_del=n_del, n_samples=n_samples, refine_steps=refine_steps,
