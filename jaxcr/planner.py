@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import fields, kinematics, metrics, struct
+from jaxcr import fields, kinematics, metrics, struct, vec
 from jaxcr import target as tg
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -81,6 +81,14 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
     )
 
 
+class Observation(NamedTuple):
+    """What one step sees at the current ``q`` (before moving)."""
+
+    gap: jnp.ndarray  # ||P_A P_E|| (m)
+    clearance: jnp.ndarray  # link-to-target clearance (m)
+    forces: fields.Forces
+
+
 def step(
     robot: Robot, state: PlanState, target: tg.Target, params: Params, options: Options
 ) -> PlanState:
@@ -92,23 +100,28 @@ def step(
     limits applied; a non-finite update stops the lane with status ``NON_FINITE`` and
     keeps the last finite ``q``.
     """
+    return _step(robot, state, target, params, options)[0]
+
+
+def _step(
+    robot: Robot, state: PlanState, target: tg.Target, params: Params, options: Options
+) -> tuple[PlanState, Observation]:
+    """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
     tgt = fields.planning_target(target, options)
     q = state.q
     kin = kinematics.forward(robot, q)
     g = metrics.gap(robot, kin, tgt, options)
     c = metrics.clearance(robot, kin, tgt)
-    dq, _ = fields.joint_increment(robot, q, tgt, params, options, kin)
+    dq, f = fields.joint_increment(robot, q, tgt, params, options, kin)
     delta = params.dt * dq
     size = jnp.max(jnp.abs(delta))
     delta = delta * jnp.minimum(1.0, params.max_joint_step / jnp.maximum(size, 1e-30))
     q_new = q + delta
-    if options.joint_limits == "clip":
-        hit = jnp.any(jnp.abs(q_new) > robot.q_max)
-        q_new = jnp.clip(q_new, -robot.q_max, robot.q_max)
-    elif options.joint_limits == "none":
-        hit = jnp.any(jnp.abs(q_new) > robot.q_max)
-    else:
+    if options.joint_limits not in ("clip", "none"):
         raise ValueError(f"joint_limits: expected 'clip' or 'none', got {options.joint_limits!r}")
+    hit = jnp.any(jnp.abs(q_new) > robot.q_max)
+    if options.joint_limits == "clip":
+        q_new = jnp.clip(q_new, -robot.q_max, robot.q_max)
     finite = jnp.all(jnp.isfinite(q_new)) & jnp.isfinite(g)
     status = jnp.where(
         g < 2 * tgt.radius,
@@ -128,7 +141,7 @@ def step(
         max_dq=jnp.where(moves, jnp.maximum(state.max_dq, jnp.max(jnp.abs(q_new - q))), state.max_dq),
     )
     running = state.status == RUNNING
-    return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state)
+    return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), Observation(g, c, f)
 
 
 def advance(
@@ -304,23 +317,21 @@ def rollout(
 ) -> Trajectory:
     """Record every step of one plan with ``lax.scan`` (memory: ``(max_steps + 1)
     x (2S + 7)`` numbers per lane)."""
-    tgt = fields.planning_target(target, options)
 
     def body(state, _):
-        kin = kinematics.forward(robot, state.q)
-        f = fields.forces(robot, kin, tgt, params, options)
-        norm = lambda v: jnp.linalg.norm(v, axis=-1)  # noqa: E731
+        new, obs = _step(robot, state, target, params, options)
+        f = obs.forces
         rec = Trajectory(
             q=state.q,
             status=state.status,
-            gap=metrics.gap(robot, kin, tgt, options),
-            clearance=metrics.clearance(robot, kin, tgt),
-            f_rot=norm(f.rot),
-            f_attp=norm(f.attp),
-            f_atto=norm(f.atto),
-            f_rep=jnp.sum(norm(f.rep)),
+            gap=obs.gap,
+            clearance=obs.clearance,
+            f_rot=vec.norm(f.rot),
+            f_attp=vec.norm(f.attp),
+            f_atto=vec.norm(f.atto),
+            f_rep=jnp.sum(vec.norm(f.rep)),
         )
-        return step(robot, state, target, params, options), rec
+        return new, rec
 
     _, traj = jax.lax.scan(body, init_state(robot, q0, target), None, length=options.max_steps + 1)
     return traj
