@@ -23,9 +23,14 @@ from pathlib import Path
 
 import pandas as pd
 
-PAPER = {  # Table 3, row labels as the prose reads them (shared/paper/NOTES.md)
-    "with_posture": (0.978, 0.16029, 113.16),
-    "without_posture": (0.726, 0.51197, 208.75),
+from jaxcr import config as cfg
+
+#: Table 3 as configs/table3.yaml records it (row labels as the prose reads them)
+PAPER = {
+    name: (ref.success_rate, ref.axis_error, ref.steps)
+    for name, ref in cfg.load_config(
+        Path(__file__).resolve().parents[1] / "configs" / "table3.yaml"
+    ).paper.items()
 }
 SCALE = (0.05, 0.05, 20.0)
 
