@@ -40,10 +40,10 @@ variants:
   - {name: physical_backtrack, preset: physical, options: {step_control: backtrack},
      params: {k_atto: 2.0}}
   # our field-based caging attempt: IAPF fields on the key points (wrap circle, plane
-  # offset, gap closing), posture potential, capsule repulsion, backtracking, caged stop
+  # offset, gap closing), posture potential, capsule repulsion, backtracking, encircled stop
   - {name: caging_fields, preset: paper_best,
      options: {attraction_point: circle, posture_form: potential, repulsion_distance: capsule,
-               step_control: backtrack, stop_test: caged, caging_fields: "on"},
+               step_control: backtrack, stop_test: encircled, caging_fields: "on"},
      params: {dt: 0.003, k_atto: 10.0, k_gap: 50.0, k_offset: 500.0, k_wrap: 50.0,
               max_joint_step: 0.03, wrap_scale: 0.95}}
 engine: {cpu_fma: false}

@@ -65,8 +65,6 @@ engine:
 trajectories:
   rounds: []
   variants: []
-envelop:
-  plane_tolerance: 0.05
 limits:
   memory_gib: 4.0
 distributed:

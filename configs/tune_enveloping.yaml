@@ -1,4 +1,4 @@
-# How good can the enveloping planner (ours) get? The planner objective: caged and
+# How good can the enveloping planner (ours) get? The planner objective: encircled and
 # collision-free success first, then axis error and steps (jaxcr.objectives.planner_loss).
 # Run: python -m jaxcr.tune configs/tune_enveloping.yaml   (writes results/tune_enveloping/)
 name: tune_enveloping
@@ -17,7 +17,7 @@ tune:
   seed: 100                         # tuning targets: rounds 128 i .. 128 i + 127 of seed 100
   learning_rate: 0.05
   sigma: 0.1
-  weights: {caged: 1.0, collision_free: 0.5, axis_error: 1.0, steps: 0.1}
+  weights: {encircled: 1.0, collision_free: 0.5, axis_error: 1.0, steps: 0.1}
   search:
     - {name: k_cgap, low: 20.0, high: 2000.0}
     - {name: k_cenv, low: 0.2, high: 20.0}

@@ -189,7 +189,7 @@ def _split_params(params: Mapping[str, Any] | None) -> tuple[dict, dict]:
 
 
 _API_PATHS = {"scenario.r_tar": "r_tar", "scenario.target_length": "target_length",
-              "variants.0.name": "name", "envelop.plane_tolerance": "plane_tolerance"}
+              "variants.0.name": "name"}
 
 
 def _api_error(exc: ConfigError) -> ConfigError:
@@ -204,8 +204,7 @@ def _api_error(exc: ConfigError) -> ConfigError:
 
 
 def _resolve(n: int, *, r_tar, target_length, preset, options, params, robot, c0,
-             precision, name, plane_tolerance=cfg.Envelop().plane_tolerance
-             ) -> tuple[cfg.ResolvedVariant, dict[str, np.ndarray]]:
+             precision, name) -> tuple[cfg.ResolvedVariant, dict[str, np.ndarray]]:
     """One variant resolved as a config would be (``config.resolve``: every check and
     message of the CLI), and the per-lane parameter arrays."""
     scalars, arrays = _split_params(params)
@@ -230,8 +229,7 @@ def _resolve(n: int, *, r_tar, target_length, preset, options, params, robot, c0
                 "c0": None if c0 is None else [float(q) for q in np.ravel(c0)],
                 "robot": {k: _plain(x) for k, x in (robot or {}).items()}, "preset": preset,
                 "options": {k: _plain(x) for k, x in (options or {}).items()},
-                "params": scalar_params, "variants": [{"name": name}],
-                "envelop": {"plane_tolerance": _plain(plane_tolerance)}}
+                "params": scalar_params, "variants": [{"name": name}]}
         try:
             resolved = cfg.resolve(cfg.validate_data(data))
         except ConfigError as exc:
@@ -257,15 +255,14 @@ def _check_first_step(v: cfg.ResolvedVariant, pars: Params, q0: np.ndarray, targ
 
 
 def _setup(centre, axis_angle, axis, r_tar, target_length, preset, options, params, robot,
-           c0, precision, name, plane_tolerance):
+           c0, precision, name):
     _, arrays = _split_params(params)
     c, a, angle = _target_arrays(centre, axis_angle, axis,
                                  {f"params.{k}": v.shape for k, v in arrays.items()})
     n = len(c)
     v, lanes = _resolve(n, r_tar=r_tar, target_length=target_length, preset=preset,
                         options=options, params=params, robot=robot, c0=c0,
-                        precision=precision, name=name or preset,
-                        plane_tolerance=plane_tolerance)
+                        precision=precision, name=name or preset)
     return v, lanes, c, a, angle, n
 
 
@@ -273,14 +270,14 @@ def _target_set(c, a, angle, r_tar, length, dtype) -> scenarios.TargetSet:
     n = len(c)
     targets = Target(centre=c.astype(dtype), axis=a.astype(dtype),
                      radius=np.full(n, r_tar, dtype), length=np.full(n, length, dtype))
-    return scenarios.TargetSet(targets, np.arange(n), angle, np.full(n, "", dtype=object))
+    return scenarios.TargetSet(targets, np.arange(n), angle, np.full(n, "", dtype=object),
+                               np.zeros(n, np.int64))
 
 
 def _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params, robot,
-           c0, precision, name, plane_tolerance, record: bool) -> Plans:
+           c0, precision, name, record: bool) -> Plans:
     v, lanes, c, a, angle, n = _setup(centre, axis_angle, axis, r_tar, target_length, preset,
-                                      options, params, robot, c0, precision, name,
-                                      plane_tolerance)
+                                      options, params, robot, c0, precision, name)
     with runtime.scope(precision):
         dtype = np.float64 if runtime.effective_precision(precision) == "float64" else np.float32
         ts = _target_set(c, a, angle, r_tar, target_length, dtype)
@@ -289,8 +286,7 @@ def _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, para
         _check_first_step(v, pars, q0, ts.targets, dtype)
         planner = pl.make(v.robot, v.options)
         out = engine.run(planner, q0, ts.targets, pars)
-        runs = results.outcome_rows(0, v.name, ts, out, v.robot.n_segments,
-                                    float(plane_tolerance))
+        runs = results.outcome_rows(0, v.name, ts, out, v.robot.n_segments)
         traj = None
         if record:
             rec = pl.Trajectory(*(np.asarray(x) for x in planner.rollout(q0, ts.targets, pars)))
@@ -305,8 +301,7 @@ def plan(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
          target_length: float = scenarios.TARGET_LENGTH, preset: str = "paper_best",
          options: Mapping[str, Any] | None = None, params: Mapping[str, Any] | None = None,
          robot: Mapping[str, float] | None = None, c0: Sequence[float] | None = None,
-         precision: str = "float64", name: str | None = None,
-         plane_tolerance: float = cfg.Envelop().plane_tolerance) -> Plans:
+         precision: str = "float64", name: str | None = None) -> Plans:
     """Plan one or many targets with the IAPF planner; returns ``Plans`` (``runs``: one
     row per lane).
 
@@ -326,28 +321,25 @@ def plan(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
       c0: ``(2S,)`` start configuration (rad; default the paper's spatial C0).
       precision: ``"float64"`` (default, as the CLI) or ``"float32"``.
       name: the ``variant`` column (default: the preset's name).
-      plane_tolerance: the largest ``|plane_offset|`` (m) of a ``caged`` round
-        (``envelop.plane_tolerance`` of a config).
 
     Raises ``errors.ConfigError`` (one line naming the argument) on bad input.
     """
     return _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params,
-                  robot, c0, precision, name, plane_tolerance, record=False)
+                  robot, c0, precision, name, record=False)
 
 
 def rollout(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
             target_length: float = scenarios.TARGET_LENGTH, preset: str = "paper_best",
             options: Mapping[str, Any] | None = None, params: Mapping[str, Any] | None = None,
             robot: Mapping[str, float] | None = None, c0: Sequence[float] | None = None,
-            precision: str = "float64", name: str | None = None,
-            plane_tolerance: float = cfg.Envelop().plane_tolerance) -> Plans:
+            precision: str = "float64", name: str | None = None) -> Plans:
     """``plan`` that also records every step: ``Plans.trajectories`` (row ``k`` = the
     configuration after ``k`` eq. (35) updates, ``k = 0 .. steps``), ``Plans.figure``.
 
     Arguments as ``plan``. Memory: ``(max_steps + 1) x (2S + 7)`` numbers per lane.
     """
     return _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params,
-                  robot, c0, precision, name, plane_tolerance, record=True)
+                  robot, c0, precision, name, record=True)
 
 
 # ------------------------------------------------------------------------------ configs

@@ -1,10 +1,10 @@
 """The caging objective (ours, not the paper's): a smooth measure of how far one
 configuration is from caging the target, and the joint increments that descend it.
 
-The paper's planner stops on the gap test of eq. (24) alone. ``metrics.caged`` asks
-more: the gap test AND no collision AND the grasping segments sweep more than pi around
-the axis AND their plane passes through O_tar. This module writes each condition as a
-hinge residual (zero once the condition holds with a small margin), so
+The paper's planner stops on the gap test of eq. (24) alone. ``metrics.encircled`` asks
+more: no contact with the solid target or the arm itself, and the target's sideways
+escape blocked. This module writes smooth stand-ins of those conditions (the gap, the
+enveloping angle, the plane offset, the clearance, the posture) as hinge residuals (zero once the condition holds with a small margin), so
 ``U(q) = 1/2 |r(q)|^2`` is zero exactly on a band of caging configurations, and gives
 the two ways ``Options.objective`` descends it: the gradient ``-dU/dq`` (``hinge``) and
 the damped Gauss-Newton step (``lm``). ``stop_test`` is the matching stop rule.
@@ -18,7 +18,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from jaxcr import fields, kinematics, metrics, target as tg, vec
+from jaxcr import contact, fields, kinematics, metrics, target as tg, vec
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
@@ -38,8 +38,9 @@ def residuals(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
       ``sqrt(k_canchor) relu(|a_A| - anchor_axial_tol)``: P_A (rho_A from the axis,
       a_A along it) near the wrap circle of radius R (``fields.wrap_radius``), so the
       delivery segments carry the grasping segments' base to where they can wrap;
-    * per key point i, ``sqrt(k_cclr) relu(clr_goal - d_i)``: d_i its distance to the
-      expanded finite cylinder (as ``metrics.clearance``).
+    * per key point i, ``sqrt(k_cclr) relu(clr_goal - d_i)``: d_i the clearance of the
+      ball of radius r_CR about it from the solid target (``contact.point_clearance``,
+      exact on the end faces).
     """
     kin = kinematics.forward(robot, q)
     n_grasp = options.n_grasp
@@ -47,7 +48,7 @@ def residuals(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
     env = metrics.enveloping_angle(robot, kin, target, n_grasp)
     err = metrics.axis_error(robot, kin, target, n_grasp)
     off = metrics.plane_offset(robot, kin, target, n_grasp)
-    d, _ = tg.cylinder_distance(target, kin.key_points, robot.r_cr)
+    d, _ = contact.point_clearance(robot, target, kin.key_points)
     p_a = kin.segment_end_positions[robot.n_segments - n_grasp]
     rho_a = vec.norm(tg.radial(target, p_a), 1e-12)
     radius = fields.wrap_radius(robot, target, params, n_grasp)
@@ -113,22 +114,22 @@ def relaxed(params: Params, step: jnp.ndarray) -> Params:
 
 
 def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Params,
-         options: Options, gap: jnp.ndarray, clearance: jnp.ndarray) -> jnp.ndarray:
+         options: Options, gap: jnp.ndarray, clearance: jnp.ndarray,
+         self_clearance: jnp.ndarray) -> jnp.ndarray:
     """The stop test at the observed configuration (bool scalar).
 
-    ``stop_test="gap"``: eq. (24), ``gap < 2 r_tar`` (paper). ``"caged"`` (ours): that AND
-    enveloping angle > pi AND ``|plane_offset| <= stop_plane_offset`` AND clearance >= 0
-    AND axis error <= ``stop_axis_error`` (the last is dropped when the posture term is
-    off: ``posture_form="hinge"`` with ``K_atto = 0``).
+    ``stop_test="gap"``: eq. (24), ``gap < 2 r_tar`` (paper). ``"encircled"`` (ours): the
+    configuration encircles the target (``metrics.encircled`` at this configuration:
+    clear of the solid target and of itself, its sideways escape blocked) AND the axis
+    error is <= ``stop_axis_error`` (dropped when the posture term is off:
+    ``posture_form="hinge"`` with ``K_atto = 0``). The eq. (24) gap, a conservative
+    stand-in for the opening, is not part of it.
     """
-    done = gap < 2 * jnp.asarray(target.radius)
     if options.stop_test == "gap":
-        return done
-    env = metrics.enveloping_angle(robot, kin, target, options.n_grasp)
-    off = metrics.plane_offset(robot, kin, target, options.n_grasp)
+        return gap < 2 * jnp.asarray(target.radius)
+    side = metrics.sideways(robot, kin, target, options.n_grasp)
     err = metrics.axis_error(robot, kin, target, options.n_grasp)
     posture_ok = err <= params.stop_axis_error
     if options.posture_form == "hinge":
         posture_ok = posture_ok | (params.k_atto == 0)
-    return (done & (env > jnp.pi) & (jnp.abs(off) <= params.stop_plane_offset)
-            & (clearance >= 0) & posture_ok)
+    return metrics.encircled(clearance, self_clearance, side.blocked) & posture_ok

@@ -10,7 +10,8 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     scenario: {kind: box, r_tar: 0.12, target_length: 0.5,
                box: {x: [0.2, 0.4], y: [-0.2, 0.2], z: [0.3, 0.4]},
                axis_angle: [0.5236, 1.0472], delivery_bends: [-0.2, 0.0, 0.2],
-               grid: {x: 5, y: 5, z: 3, axis_angle: 1}}   # grid: points per axis
+               grid: {x: 5, y: 5, z: 3, axis_angle: 1},   # grid: points per axis
+               invalid_starts: keep}   # keep | resample (box: redraw targets on the arm)
     c0: [...]               # start configuration (default: the paper's C0 for the scenario)
     c0_perturbation: 0.0    # rad: each round starts at c0 + U(-w, w) per joint (robustness)
     robot: {}               # overrides of Robot's numeric fields
@@ -21,7 +22,6 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     engine: {slots: null, chunk_steps: 8, cpu_devices: null, compilation_cache: true,
              compilation_cache_dir: null, cpu_fma: false}
     trajectories: {rounds: [], variants: []}   # rounds to record per step; [] variants = all
-    envelop: {plane_tolerance: 0.05}  # m, |plane_offset| allowed for a caged round
     limits: {memory_gib: 4.0}   # refuse runs estimated to need more (jaxcr.preflight)
     distributed: {shards: null, cpus_per_shard: 1, gpus_per_shard: 0, retries: 2}  # --backend ray
     paper: {variant_name: {success_rate, axis_error, steps}}   # the paper's Table 3
@@ -195,7 +195,16 @@ class Grid(_Model):
 
 
 class Scenario(_Model):
-    """Which targets the rounds plan for (kinds and defaults: ``jaxcr.scenarios``)."""
+    """Which targets the rounds plan for (kinds and defaults: ``jaxcr.scenarios``).
+
+    ``invalid_starts``: what a ``box`` draw whose solid target overlaps the arm at the
+    round's start (``contact.clearance < 0`` at any variant's start configuration) becomes:
+    ``keep`` (default; the paper's Monte Carlo, every draw planned as drawn) or
+    ``resample`` (drawn again, reproducibly from the round's key, until it clears every
+    variant's start; ``scenarios.TargetSet.rejected`` counts the rejected draws). ``resample`` is for
+    ``kind: box`` only (the fixed kinds' targets cannot be redrawn), and the paper's values
+    are then not shown beside ours (``paper_applies``).
+    """
 
     kind: scenarios.Kind = "box"
     r_tar: PosFloat = 0.12
@@ -204,6 +213,7 @@ class Scenario(_Model):
     axis_angle: Range = list(scenarios.AXIS_ANGLE)
     delivery_bends: Annotated[list[Finite], Field(min_length=1)] = list(scenarios.DELIVERY_BENDS)
     grid: Grid = Grid()
+    invalid_starts: scenarios.InvalidStarts = "keep"
 
 
 class RobotOverrides(_Model):
@@ -298,17 +308,6 @@ class Trajectories(_Model):
     variants: list[str] = []
 
 
-class Envelop(_Model):
-    """What counts as a real envelopment (the ``caged`` outcome of ``jaxcr.results``).
-
-    ``plane_tolerance``: the largest ``|plane_offset|`` (m) of the grasping segments from
-    the target's centre along its axis (Section 3.3 wants the grasping plane through
-    O_tar; the paper gives no tolerance).
-    """
-
-    plane_tolerance: PosFloat = 0.05
-
-
 class Limits(_Model):
     """What a run may cost before it is refused (``jaxcr.preflight``).
 
@@ -364,7 +363,6 @@ class Config(_Model):
     variants: Annotated[list[Variant], Field(min_length=1)] = [Variant(name="default")]
     engine: Engine = Engine()
     trajectories: Trajectories = Trajectories()
-    envelop: Envelop = Envelop()
     limits: Limits = Limits()
     distributed: Distributed = Distributed()
     paper: dict[str, PaperRef] = {}
@@ -641,6 +639,10 @@ def _check_geometry(config: Config, robot: Robot, c0: tuple[float, ...]) -> int:
     """Ranges, ``r_tar`` (eq. 23 and the feasible range) and every ``c0``; returns
     n_grasp."""
     sc = config.scenario
+    if sc.invalid_starts == "resample" and sc.kind != "box":
+        raise ConfigError("scenario.invalid_starts", f"expected keep for scenario.kind "
+                          f"{sc.kind} (fixed targets cannot be redrawn; resample is for box), "
+                          "got 'resample'")
     for axis in ("x", "y", "z"):
         _check_range(f"scenario.box.{axis}", getattr(sc.box, axis))
     _check_range("scenario.axis_angle", sc.axis_angle)
@@ -697,8 +699,12 @@ def _variants(config: Config, robot: Robot, n_grasp: int,
 def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: str) -> str:
     """sha256 of what decides the rows; ``limits`` (what a run may cost) and
     ``distributed`` (where it runs) do not, so a run started under one limit or on one
-    machine can be resumed under another."""
-    blob = {"config": config.model_dump(mode="python", exclude={"limits", "distributed"}),
+    machine can be resumed under another. ``scenario.invalid_starts: keep`` (the default)
+    is left out too, so runs from before that key existed keep their digest."""
+    exclude: dict = {"limits": True, "distributed": True}
+    if config.scenario.invalid_starts == "keep":
+        exclude["scenario"] = {"invalid_starts"}
+    blob = {"config": config.model_dump(mode="python", exclude=exclude),
             "variants": [v.to_dict() for v in variants], "precision": precision}
     text = json.dumps(blob, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()

@@ -7,12 +7,11 @@ work on host arrays (numpy / pandas columns).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import fields, kinematics, target as tg, vec
+from jaxcr import contact, enclosure, fields, kinematics, target as tg, vec
 from jaxcr.params import Options
 from jaxcr.robot import Robot
 
@@ -46,11 +45,10 @@ def gap(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, options: Op
 
 
 def clearance(robot: Robot, kin: kinematics.Kinematics, target: tg.Target):
-    """Smallest signed distance from the backbone key points to the target expanded by
-    ``r_CR`` (= link surface to true target surface), m; negative means collision.
-    ``(...)`` for a ``kin`` of configurations ``(..., 2S)``."""
-    dist, _ = tg.cylinder_distance(target, kin.key_points, robot.r_cr)
-    return jnp.min(dist, axis=-1)
+    """The backbone's clearance from the solid target (m; negative means collision):
+    the link tubes of radius ``r_CR`` against the finite cylinder, exact
+    (``contact.clearance``). ``(...)`` for a ``kin`` of configurations ``(..., 2S)``."""
+    return contact.clearance(robot, kin, target)
 
 
 def axis_error(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_grasp: int):
@@ -93,49 +91,37 @@ def plane_offset(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_
     return jnp.mean(tg.axial(target, _grasp_points(robot, kin, n_grasp)))
 
 
-class CageTerms(NamedTuple):
-    """The four quantities of ``caged`` at one configuration (batched on ``...``).
-
-    Attributes:
-      gap: ``||P_A P_E||`` (m); the paper's test passes when ``< 2 r_tar`` (eq. 24).
-      clearance: link-to-target clearance (m); no collision when ``>= 0``.
-      enveloping_angle: angle the grasping segments sweep around the axis (rad).
-      plane_offset: mean axial offset of the grasping segments from ``O_tar`` (m).
-    """
-
-    gap: jnp.ndarray
-    clearance: jnp.ndarray
-    enveloping_angle: jnp.ndarray
-    plane_offset: jnp.ndarray
+def grasp_chain(robot: Robot, kin: kinematics.Kinematics, n_grasp: int) -> jnp.ndarray:
+    """``(..., M + 1, 3)`` the grasping segments' backbone vertices, P_A to P_E
+    (``contact.backbone``; M = n_grasp (J + 1) links)."""
+    first = (robot.n_segments - n_grasp) * (robot.joints_per_segment + 1)
+    return contact.backbone(robot, kin)[..., first:, :]
 
 
-def cage_terms(robot: Robot, kin: kinematics.Kinematics, target: tg.Target,
-               options: Options) -> CageTerms:
-    """``CageTerms`` of the configuration ``kin`` (``target`` as the planner sees it)."""
-    return CageTerms(
-        gap=gap(robot, kin, target, options),
-        clearance=clearance(robot, kin, target),
-        enveloping_angle=enveloping_angle(robot, kin, target, options.n_grasp),
-        plane_offset=plane_offset(robot, kin, target, options.n_grasp),
-    )
+def sideways(robot: Robot, kin: kinematics.Kinematics, target: tg.Target,
+             n_grasp: int) -> enclosure.Sideways:
+    """Whether the grasping segments block the target's sideways escape, and the opening
+    it would have to pass (``enclosure.sideways``)."""
+    return enclosure.sideways(grasp_chain(robot, kin, n_grasp), target, robot.r_cr)
 
 
-def configuration_caged(terms: CageTerms, r_tar, plane_tolerance):
-    """Whether one configuration cages the target: ``caged`` of its ``CageTerms``."""
-    return caged(terms.gap < 2 * r_tar, terms.clearance < 0, terms.enveloping_angle,
-                 terms.plane_offset, plane_tolerance)
+def axial_escape(robot: Robot, kin: kinematics.Kinematics, target: tg.Target):
+    """Whether the target can slide out along its axis (``enclosure.axial_escape``)."""
+    return enclosure.axial_escape(contact.backbone(robot, kin), target, robot.r_cr)
 
 
-def caged(success, collided, enveloping_angle, plane_offset, plane_tolerance):
-    """A real envelopment (ours; the paper's test checks only the gap): the paper's gap
-    test passed (``success``) AND no collision (``collided``: over the whole plan, or at
-    one configuration) AND ``enveloping_angle > pi`` (Section 3.2) AND
-    ``|plane_offset| <= plane_tolerance`` (Section 3.3: the grasping plane through O_tar).
+def encircled(swept_clearance, self_clearance, blocked):
+    """THE outcome of a plan (ours; every caller decides it here): the target is
+    *encircled* when the whole swept path is clear of it (``swept_clearance >= 0``:
+    the link tubes against the solid target, exact, between configurations too), the
+    arm never passes through itself (``self_clearance >= 0``) and the final grasping
+    segments block its sideways escape (``blocked``: the opening of ``sideways``
+    narrower than the target's diameter). Elementwise on numpy or JAX arrays; at one
+    configuration pass its clearance as ``swept_clearance``.
 
-    Elementwise on numpy or JAX arrays of one shape (bool arrays for the flags).
-    """
-    return (success & ~collided) & (enveloping_angle > math.pi) & (
-        abs(plane_offset) <= plane_tolerance)
+    It says nothing of escape along the axis: one wrap cannot block it
+    (``axial_escape``)."""
+    return (swept_clearance >= 0) & (self_clearance >= 0) & blocked
 
 
 # ---------------------------------------------------------------- aggregates (host side)

@@ -7,7 +7,7 @@ variant); the objectives map those to one loss per candidate (lower is better):
 * ``paper_distance``: the distance to the paper's Table 3 numbers, in units of 5 points
   of success rate, 0.05 of axis error and 20 steps, summed over the variants and the
   three numbers (``experiments/sweep_table.py`` scores the variant sweep with it);
-* ``planner_loss`` (ours): caged and collision-free success first, then axis error and
+* ``planner_loss`` (ours): encircled and collision-free success first, then axis error and
   steps, with weights.
 
 Host-side numpy (the population's outcomes come back from ``engine.run`` as numpy).
@@ -20,7 +20,6 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from jaxcr import metrics
 
 #: Units of ``paper_distance``: (success rate, axis error, steps).
 PAPER_SCALE = (0.05, 0.05, 20.0)
@@ -32,26 +31,25 @@ class PopulationMetrics(NamedTuple):
     """Aggregates per (candidate, variant), each ``(M, V)``.
 
     Attributes:
-      success_rate: eq. (37). collision_free_rate, caged_rate: ours.
+      success_rate: eq. (37). collision_free_rate, encircled_rate: ours.
       axis_error, steps: means over successful rounds (eq. 38-39; NaN without any).
       max_dq: the largest single-step ``max |delta q|`` over the rounds (rad).
     """
 
     success_rate: np.ndarray
     collision_free_rate: np.ndarray
-    caged_rate: np.ndarray
+    encircled_rate: np.ndarray
     axis_error: np.ndarray
     steps: np.ndarray
     max_dq: np.ndarray
 
 
-def population_metrics(success, collided, enveloping_angle, plane_offset, axis_error, steps,
-                       max_dq, plane_tolerance: float) -> PopulationMetrics:
-    """Aggregates of per-round outcome arrays of shape ``(M, V, R)``."""
+def population_metrics(success, collided, encircled, axis_error, steps,
+                       max_dq) -> PopulationMetrics:
+    """Aggregates of per-round outcome arrays of shape ``(M, V, R)`` (``encircled``: the
+    planner's outcome, ``metrics.encircled``, not decided again here)."""
     ok = np.asarray(success, bool)
     collided = np.asarray(collided, bool)
-    caged = metrics.caged(ok, collided, np.asarray(enveloping_angle),
-                          np.asarray(plane_offset), plane_tolerance)
     n_ok = ok.sum(-1)
 
     def over_successes(x):
@@ -61,7 +59,7 @@ def population_metrics(success, collided, enveloping_angle, plane_offset, axis_e
 
     return PopulationMetrics(
         success_rate=ok.mean(-1), collision_free_rate=(ok & ~collided).mean(-1),
-        caged_rate=caged.mean(-1), axis_error=over_successes(axis_error),
+        encircled_rate=np.asarray(encircled, bool).mean(-1), axis_error=over_successes(axis_error),
         steps=over_successes(steps), max_dq=np.asarray(max_dq, np.float64).max(-1))
 
 
@@ -81,7 +79,7 @@ def paper_distance(m: PopulationMetrics, paper: np.ndarray,
 class PlannerWeights(NamedTuple):
     """Weights of ``planner_loss`` (ours; see its docstring)."""
 
-    caged: float = 1.0
+    encircled: float = 1.0
     collision_free: float = 0.5
     axis_error: float = 0.1
     steps: float = 0.1
@@ -90,13 +88,13 @@ class PlannerWeights(NamedTuple):
 
 def planner_loss(m: PopulationMetrics, w: PlannerWeights = PlannerWeights(),
                  max_steps: int = 500) -> np.ndarray:
-    """``(M,)`` mean over variants of ``w.caged (1 - caged rate) + w.collision_free (1 -
+    """``(M,)`` mean over variants of ``w.encircled (1 - encircled rate) + w.collision_free (1 -
     collision-free rate) + w.axis_error * axis error + w.steps * steps / w.steps_scale``;
     a variant without successes counts axis error 2 (the largest possible for unit
     normals) and ``max_steps`` steps."""
     err = np.where(np.isnan(m.axis_error), 2.0, m.axis_error)
     steps = np.where(np.isnan(m.steps), float(max_steps), m.steps)
-    loss = (w.caged * (1 - m.caged_rate) + w.collision_free * (1 - m.collision_free_rate)
+    loss = (w.encircled * (1 - m.encircled_rate) + w.collision_free * (1 - m.collision_free_rate)
             + w.axis_error * err + w.steps * steps / w.steps_scale)
     return loss.mean(-1)
 

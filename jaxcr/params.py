@@ -26,7 +26,7 @@ AttractionForm = Literal["boundary", "printed"]
 RepulsionDistance = Literal["centre", "axis", "surface", "cylinder", "sphere", "capsule"]
 AttractionPoint = Literal["centre", "circle"]
 StepControl = Literal["cap", "backtrack", "slide"]
-StopTest = Literal["gap", "caged"]
+StopTest = Literal["gap", "encircled"]
 Objective = Literal["none", "hinge", "lm"]
 CagingFields = Literal["off", "on"]
 GapPoints = Literal["backbone", "inner"]
@@ -75,8 +75,7 @@ class Params:
         ``anchor_radial_tol`` radially or ``anchor_axial_tol`` axially.
       gap_goal, off_goal, clr_goal, anchor_radial_tol, anchor_axial_tol: m;
         env_goal: rad; err_goal: dimensionless. Set a little inside the tests they serve.
-      stop_plane_offset: ``|plane_offset|`` bound of ``stop_test="caged"`` (m).
-      stop_axis_error: axis-error (eq. 36) bound of ``stop_test="caged"`` (10 = none).
+      stop_axis_error: axis-error (eq. 36) bound of ``stop_test="encircled"`` (10 = none).
       relax_step, relax_rate: from planning step ``relax_step`` on, the stop test's
         axis-error bound grows by ``relax_rate`` per step (and ``err_goal`` to at least
         0.8 times it): a lane that has not met the bound may finish with a looser one
@@ -116,7 +115,6 @@ class Params:
     clr_goal: float = 0.01
     anchor_radial_tol: float = 0.03
     anchor_axial_tol: float = 0.15
-    stop_plane_offset: float = 0.05
     stop_axis_error: float = 10.0
     relax_step: float = 1e9
     relax_rate: float = 10.0
@@ -201,9 +199,9 @@ class Options:
         pushes near key points into the target (``stepping.slide``), then backtrack,
         trying the escape direction last.
       backtracks: number of halvings ``backtrack``/``slide`` try.
-      stop_test: ``gap`` (eq. 24, paper) or ``caged``: eq. (24) AND enveloping angle
-        > pi AND ``|plane_offset| <= stop_plane_offset`` AND clearance >= 0 AND axis
-        error <= ``stop_axis_error`` at the observed configuration.
+      stop_test: ``gap`` (eq. 24, paper) or ``encircled``: the observed configuration
+        encircles the target (``metrics.encircled``) AND axis error <=
+        ``stop_axis_error`` (``caging.stop``).
       objective: ``none``; ``hinge`` adds -dU/dq of the caging objective
         U = 1/2 |r(q)|^2 (``caging.residuals``); ``lm`` adds its damped Gauss-Newton
         (Levenberg-Marquardt) step -(J^T J + lambda I)^-1 J^T r / dt.

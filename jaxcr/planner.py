@@ -27,7 +27,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxcr import caging, fields, kinematics, metrics, stepping, struct, vec
+from jaxcr import caging, contact, fields, kinematics, metrics, stepping, struct, vec
 from jaxcr import target as tg
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -56,6 +56,15 @@ class PlanState:
         the plan never entered it again.
       backtracks: step halvings taken by ``step_control`` ``backtrack``/``slide`` (int32).
       stalls: periods in which no candidate step was accepted (the lane stood still).
+      swept_clearance: a lower bound on the clearance over the whole path so far, the
+        start and the motion between configurations included (``contact.swept_clearance``;
+        m; >= 0: the swept path never touched the target).
+      self_clearance: smallest ``contact.self_clearance`` seen so far (m; < 0: the arm
+        passed through itself at some configuration).
+      links: ``(n_links,)`` the link clearances at ``q`` as last observed (``inf``
+        before the first observation).
+      delta: ``(n_links,)`` the motion bound (``contact.motion_bound``) of the move
+        into ``q`` (0 before the first move).
     """
 
     q: jnp.ndarray
@@ -69,6 +78,10 @@ class PlanState:
     exit_clearance: jnp.ndarray
     backtracks: jnp.ndarray
     stalls: jnp.ndarray
+    swept_clearance: jnp.ndarray
+    self_clearance: jnp.ndarray
+    links: jnp.ndarray
+    delta: jnp.ndarray
 
 
 class Outcome(NamedTuple):
@@ -78,16 +91,23 @@ class Outcome(NamedTuple):
       status: int32 status code (``STATUS_NAMES[status]`` names it).
       steps: planning steps taken (eq. 35 updates).
       success: the stop test stopped the plan: the paper's ``||P_A P_E|| < 2 r_tar``
-        (eq. 24), and with ``stop_test="caged"`` (ours) the rest of ``caging.stop``.
+        (eq. 24), or with ``stop_test="encircled"`` (ours) ``caging.stop``.
       axis_error: ``xi_err,ave`` of eq. (36) at the final configuration.
       final_gap: ``||P_A P_E||`` at the final configuration (m).
       min_clearance: smallest link-to-target clearance over the plan (m).
-      collided: ``min_clearance < 0``.
+      collided: the swept path may touch the target, or the arm itself
+        (``swept_clearance < 0`` or ``self_clearance < 0``).
       hit_limit: a step was cut by the joint limits.
       max_dq: largest single-step ``max |delta q|`` (rad).
       enveloping_angle: angle the grasping segments sweep around the axis (rad).
       plane_offset: mean axial offset of the grasping segments from ``O_tar`` (m).
-      start_clearance, exit_clearance, backtracks, stalls: as in ``PlanState``.
+      start_clearance, exit_clearance, backtracks, stalls, swept_clearance,
+        self_clearance: as in ``PlanState``.
+      opening: the sideways opening of the final configuration (m; ``metrics.sideways``).
+      blocked: the final grasping segments block the target's sideways escape.
+      axial_escape: the target can slide out of the final configuration along its axis.
+      encircled: ``metrics.encircled`` of the plan (swept path and self-contact clear,
+        sideways escape blocked at the end).
       q: ``(2S,)`` final configuration (rad).
     """
 
@@ -106,6 +126,12 @@ class Outcome(NamedTuple):
     exit_clearance: jnp.ndarray
     backtracks: jnp.ndarray
     stalls: jnp.ndarray
+    swept_clearance: jnp.ndarray
+    self_clearance: jnp.ndarray
+    opening: jnp.ndarray
+    blocked: jnp.ndarray
+    axial_escape: jnp.ndarray
+    encircled: jnp.ndarray
     q: jnp.ndarray
 
 
@@ -114,12 +140,16 @@ class Observation(NamedTuple):
 
     Attributes:
       gap: ``||P_A P_E||`` (m), the test of eq. (24).
-      clearance: link-to-target clearance (m).
+      clearance: the backbone's clearance from the solid target (m, exact).
+      links: ``(n_links,)`` each link's clearance (``contact.link_clearances``).
+      self_clearance: the arm's clearance from itself (``contact.self_clearance``).
       forces: the fields at ``q`` (``fields.Forces``).
     """
 
     gap: jnp.ndarray
     clearance: jnp.ndarray
+    links: jnp.ndarray
+    self_clearance: jnp.ndarray
     forces: fields.Forces
 
 
@@ -133,6 +163,9 @@ class Transition(NamedTuple):
       stop: the stop test holds at ``q`` before the move (``caging.stop``).
       halvings: step halvings of ``step_control`` (int32; 0 for ``cap``).
       stalled: no candidate step was accepted (``q`` is unchanged).
+      swept: the move's certified swept bound (m; ``stepping.Move.swept``).
+      delta: ``(n_links,)`` the motion bound the next observation certifies the move
+        with (``contact.motion_bound``; 0 when ``swept`` already certified it).
     """
 
     q: jnp.ndarray
@@ -141,6 +174,8 @@ class Transition(NamedTuple):
     stop: jnp.ndarray
     halvings: jnp.ndarray
     stalled: jnp.ndarray
+    swept: jnp.ndarray
+    delta: jnp.ndarray
 
 
 def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
@@ -159,6 +194,10 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
         exit_clearance=jnp.full((), jnp.inf, dt),
         backtracks=jnp.zeros((), jnp.int32),
         stalls=jnp.zeros((), jnp.int32),
+        swept_clearance=jnp.full((), jnp.inf, dt),
+        self_clearance=jnp.full((), jnp.inf, dt),
+        links=jnp.full((contact.n_links(robot),), jnp.inf, dt),
+        delta=jnp.zeros((contact.n_links(robot),), dt),
     )
 
 
@@ -173,7 +212,8 @@ def physics(
     move (Figure 5).
 
     ``target`` is the raw scenario target; ``fields.planning_target`` is applied here.
-    Observes the gap (eq. 24), the clearance and the stop test (``caging.stop``) at
+    Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
+    the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
     caging objective's increment, ours, ``caging.joint_increment``), the step scaled
     down so that ``max |delta q| <= max_joint_step``, controlled per
@@ -181,12 +221,14 @@ def physics(
     ``options.joint_limits`` (``clip`` or ``none``).
     """
     tgt = fields.planning_target(target, options)
-    if options.objective != "none" or options.stop_test == "caged":
+    if options.objective != "none" or options.stop_test == "encircled":
         params = caging.relaxed(params, step)
     kin = kinematics.forward(robot, q)
     g = metrics.gap(robot, kin, tgt, options)
-    c = metrics.clearance(robot, kin, tgt)
-    stop = caging.stop(robot, kin, tgt, params, options, g, c)
+    links = contact.link_clearances(robot, kin, tgt)
+    c = jnp.min(links)
+    c_self = contact.self_clearance(robot, kin)
+    stop = caging.stop(robot, kin, tgt, params, options, g, c, c_self)
     dq, f = fields.joint_increment(robot, q, tgt, params, options, kin)
     if options.objective != "none":
         dq = dq + caging.joint_increment(robot, q, tgt, params, options, step)
@@ -200,10 +242,15 @@ def physics(
 
     hit = jnp.any(jnp.abs(q + delta) > robot.q_max)
     if options.step_control == "cap":
-        move = stepping.Move(limit(q + delta), jnp.zeros((), jnp.int32), jnp.zeros((), bool))
-    else:
-        move = stepping.backtrack(robot, q, delta, c, tgt, options.backtracks, limit, escape)
-    return Transition(move.q, hit, Observation(g, c, f), stop, move.halvings, move.stalled)
+        move = stepping.Move(limit(q + delta), jnp.zeros((), jnp.int32), jnp.zeros((), bool),
+                             jnp.full((), jnp.inf, q.dtype))
+        bound = contact.motion_bound(robot, kin, move.q - q)  # certified at the next look
+    else:  # certified here; the next look adds only the end's clearance
+        move = stepping.backtrack(robot, q, kin, delta, links, tgt, options.backtracks, limit,
+                                  escape)
+        bound = jnp.zeros_like(links)
+    return Transition(move.q, hit, Observation(g, c, links, c_self, f), stop, move.halvings,
+                      move.stalled, move.swept, bound)
 
 
 # ----------------------------------------------------------------- generic step around it
@@ -251,6 +298,12 @@ def observed_step(
                                  jnp.minimum(state.exit_clearance, c), state.exit_clearance),
         backtracks=state.backtracks + jnp.where(moves, tr.halvings, 0),
         stalls=state.stalls + (moves & tr.stalled).astype(jnp.int32),
+        swept_clearance=jnp.minimum(
+            jnp.minimum(state.swept_clearance, jnp.where(moves, tr.swept, jnp.inf)),
+            contact.swept_clearance(state.links, tr.observation.links, state.delta)),
+        self_clearance=jnp.minimum(state.self_clearance, tr.observation.self_clearance),
+        links=tr.observation.links,
+        delta=jnp.where(moves, tr.delta, 0.0),
     )
     running = state.status == RUNNING
     return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), tr.observation
@@ -284,6 +337,7 @@ def outcome(robot: Robot, state: PlanState, target: tg.Target, options: Options)
     """Final metrics of one lane (eq. 24, 36 and the enclosure checks)."""
     tgt = fields.planning_target(target, options)
     kin = kinematics.forward(robot, state.q)
+    side = metrics.sideways(robot, kin, tgt, options.n_grasp)
     return Outcome(
         status=state.status,
         steps=state.step,
@@ -291,7 +345,7 @@ def outcome(robot: Robot, state: PlanState, target: tg.Target, options: Options)
         axis_error=metrics.axis_error(robot, kin, tgt, options.n_grasp),
         final_gap=metrics.gap(robot, kin, tgt, options),
         min_clearance=state.min_clearance,
-        collided=state.min_clearance < 0,
+        collided=~((state.swept_clearance >= 0) & (state.self_clearance >= 0)),
         hit_limit=state.hit_limit,
         max_dq=state.max_dq,
         enveloping_angle=metrics.enveloping_angle(robot, kin, tgt, options.n_grasp),
@@ -300,6 +354,12 @@ def outcome(robot: Robot, state: PlanState, target: tg.Target, options: Options)
         exit_clearance=state.exit_clearance,
         backtracks=state.backtracks,
         stalls=state.stalls,
+        swept_clearance=state.swept_clearance,
+        self_clearance=state.self_clearance,
+        opening=side.opening,
+        blocked=side.blocked,
+        axial_escape=metrics.axial_escape(robot, kin, tgt),
+        encircled=metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked),
         q=state.q,
     )
 

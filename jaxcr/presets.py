@@ -62,9 +62,10 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # K_atto / 2 so K_atto = 0 switches it off as in Table 3 --, the plane offset, every
     # key point's clearance and P_A's distance from the wrap circle), descended by
     # damped Gauss-Newton steps (plain gradient steps after step 100), capped at
-    # 0.03 rad, slid along and backtracked off the expanded target; the plan stops
-    # when the gap test AND the cage hold (> pi, plane offset <= 0.05 m, clearance
-    # >= 0, axis error <= 0.035, that bound loosened by 0.002 per step after step 200).
+    # 0.03 rad, slid along the solid target and backtracked until the swept path is
+    # certified clear; the plan stops when the configuration encircles the target
+    # (metrics.encircled) AND axis error <= 0.035 (that bound loosened by 0.002 per
+    # step after step 200).
     # The paper's fields are off (K_rot = K_attp = K_rep = 0).
     "enveloping": {
         "options": {
@@ -77,7 +78,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
             "gap_points": "inner",
             "joint_limits": "clip",
             "step_control": "slide",
-            "stop_test": "caged",
+            "stop_test": "encircled",
             "objective": "lm",
         },
         "params": {
@@ -88,7 +89,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
             "gap_goal": 0.2, "env_goal": 3.6, "err_goal": 0.025, "off_goal": 0.03,
             "clr_goal": 0.01, "anchor_radial_tol": 0.03, "anchor_axial_tol": 0.1,
             "lm_damping": 0.03, "slide_margin": 0.02,
-            "stop_plane_offset": 0.05, "stop_axis_error": 0.035,
+            "stop_axis_error": 0.035,
             "relax_step": 200.0, "relax_rate": 0.002, "gd_step": 100.0,
         },
     },

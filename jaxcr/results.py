@@ -79,25 +79,43 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = {
     "target_z": ("float", "target centre O_tar, z (m)"),
     "axis_angle": ("float", "target axis = Rz(axis_angle) e_y before the sign option (rad)"),
     "r_tar": ("float", "target radius (m)"),
+    "target_length": ("float", "target length L (m; scenario.target_length)"),
+    "rejected_draws": ("int", "target draws rejected because they overlapped the arm at its "
+                              "start (scenario.invalid_starts: resample; 0 with keep)"),
     "success": ("bool", "the stop test stopped the plan: the paper's ||P_A P_E|| < 2 r_tar "
-                        "(eq. 24), plus the caging conditions with stop_test=caged (ours)"),
-    "collision_free": ("bool", "success and no collision during the whole plan"),
+                        "(eq. 24), or with stop_test=encircled the encircled test (ours)"),
+    "collision_free": ("bool", "success and not collided: the whole swept path clear of the "
+                               "solid target and of the arm itself"),
     "status": ("str", "running / success / step_limit / non_finite (trajectories: the "
                       "verdict on seeing that row, running until the last)"),
     "steps": ("int", "planning steps (eq. 35 updates)"),
     "axis_error": ("float", "xi_err,ave of eq. (36) at the final configuration"),
     "final_gap": ("float", "||P_A P_E|| at the final configuration (m)"),
-    "min_clearance": ("float", "smallest link-to-target clearance over the plan (m)"),
-    "collided": ("bool", "min_clearance < 0"),
+    "min_clearance": ("float", "smallest clearance of the link tubes from the solid target "
+                               "over the plan's configurations (m, exact)"),
+    "collided": ("bool", "swept_clearance < 0 or self_clearance < 0: the swept path may "
+                         "touch the target, or the arm itself"),
     "hit_limit": ("bool", "a step was cut by the joint limits"),
     "max_dq": ("float", "largest single-step max |delta q| (rad)"),
     "enveloping_angle": ("float", "angle the grasping segments sweep around the axis (rad)"),
     "enclosed": ("bool", "enveloping_angle > pi (Section 3.2)"),
     "plane_offset": ("float", "mean axial offset of the grasping segments from O_tar (m)"),
-    "caged": ("bool", "a real envelopment: success, collision-free over the whole plan, "
-                      "enveloping_angle > pi and |plane_offset| <= envelop.plane_tolerance"),
+    "encircled": ("bool", "the outcome (metrics.encircled): the swept path clear of the "
+                          "solid target and of the arm itself, and the final grasping "
+                          "segments block the target's sideways escape (blocked)"),
+    "swept_clearance": ("float", "certified lower bound on the clearance over the whole swept "
+                                 "path, start and motion between configurations included (m)"),
+    "self_clearance": ("float", "smallest clearance between link tubes that share no joint "
+                                "over the plan's configurations (m; < 0: self-contact)"),
+    "opening": ("float", "narrowest opening (m) the target would pass to leave the final "
+                         "grasping segments sideways (inf: they do not wind around it)"),
+    "blocked": ("bool", "opening < 2 r_tar and the grasping segments alongside the target: "
+                        "its sideways escape is blocked"),
+    "axial_escape": ("bool", "the target can slide out of the final configuration along its "
+                             "axis (one wrap never blocks it)"),
     "start_clearance": ("float", "clearance at the start configuration C0 (m; < 0: the start "
-                                 "already collides, so no plan from it is collision-free)"),
+                                 "already overlaps the target, so no plan from it is "
+                                 "collision-free)"),
     "exit_clearance": ("float", "smallest clearance after the plan first was clear of the "
                                 "expanded target (m; inf: never clear; >= 0: never re-entered)"),
     "backtracks": ("int", "step halvings taken by step_control backtrack/slide"),
@@ -112,10 +130,11 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = {
 }
 #: The column order of each table; ``"q"`` stands for ``q_columns(S)``.
 RUN_LAYOUT = ("variant", "round", "seed", "label", "target_x", "target_y", "target_z",
-              "axis_angle", "r_tar", "success", "collision_free", "status", "steps",
-              "axis_error", "final_gap", "min_clearance", "collided", "hit_limit", "max_dq",
-              "enveloping_angle", "enclosed", "plane_offset", "caged", "start_clearance",
-              "exit_clearance", "backtracks", "stalls", "q")
+              "axis_angle", "r_tar", "target_length", "rejected_draws", "success",
+              "collision_free", "encircled", "status", "steps", "axis_error", "final_gap",
+              "min_clearance", "swept_clearance", "self_clearance", "collided", "hit_limit",
+              "max_dq", "enveloping_angle", "enclosed", "plane_offset", "opening", "blocked",
+              "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls", "q")
 TRAJECTORY_LAYOUT = ("variant", "round", "step", "q", "status", "gap", "clearance", "f_rot",
                      "f_attp", "f_atto", "f_rep")
 
@@ -172,24 +191,29 @@ def _frame(columns: Sequence[Column], values: dict[str, Any], n: int) -> pd.Data
 
 
 def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outcome,
-                 n_segments: int, plane_tolerance: float) -> pd.DataFrame:
+                 n_segments: int) -> pd.DataFrame:
     """The ``runs.parquet`` rows of one variant over the rounds of ``ts`` (``out``:
-    numpy ``Outcome`` arrays of the same rounds; ``plane_tolerance`` of ``caged``, m)."""
+    numpy ``Outcome`` arrays of the same rounds). The outcome ``encircled`` is the
+    planner's (``metrics.encircled``), copied, not decided again."""
     centre = np.asarray(ts.targets.centre, np.float64)
-    success, collided = np.asarray(out.success, bool), np.asarray(out.collided, bool)
+    success = np.asarray(out.success, bool)
+    swept = np.asarray(out.swept_clearance, np.float64)
+    self_c = np.asarray(out.self_clearance, np.float64)
     angle = np.asarray(out.enveloping_angle, np.float64)
     values = {
         "variant": variant, "round": ts.round, "seed": seed, "label": ts.label,
         "target_x": centre[:, 0], "target_y": centre[:, 1], "target_z": centre[:, 2],
         "axis_angle": ts.axis_angle, "r_tar": ts.targets.radius,
-        "success": success, "collision_free": success & ~collided,
+        "target_length": ts.targets.length, "rejected_draws": ts.rejected,
+        "success": success, "collision_free": success & ~np.asarray(out.collided, bool),
+        "encircled": out.encircled,
         "status": [pl.STATUS_NAMES[int(s)] for s in out.status],
         "steps": out.steps, "axis_error": out.axis_error, "final_gap": out.final_gap,
-        "min_clearance": out.min_clearance, "collided": collided, "hit_limit": out.hit_limit,
+        "min_clearance": out.min_clearance, "swept_clearance": swept, "self_clearance": self_c,
+        "collided": out.collided, "hit_limit": out.hit_limit,
         "max_dq": out.max_dq, "enveloping_angle": angle, "enclosed": angle > math.pi,
-        "plane_offset": out.plane_offset,
-        "caged": metrics.caged(success, collided, angle, np.asarray(out.plane_offset),
-                               plane_tolerance),
+        "plane_offset": out.plane_offset, "opening": out.opening, "blocked": out.blocked,
+        "axial_escape": out.axial_escape,
         "start_clearance": out.start_clearance, "exit_clearance": out.exit_clearance,
         "backtracks": out.backtracks, "stalls": out.stalls,
     }
@@ -298,24 +322,30 @@ def read_metadata(path: str | Path) -> dict:
 # ------------------------------------------------------------------------------ summary
 
 
+def _rate(row: dict, key: str, flags: np.ndarray) -> None:
+    """``row[key]`` = the rate of ``flags`` with its Wilson interval ``_lo``/``_hi``."""
+    lo, hi = metrics.wilson_interval(int(flags.sum()), int(flags.size))
+    row.update({key: metrics.success_rate(flags), f"{key}_lo": lo, f"{key}_hi": hi})
+
+
 def summarize(runs: pd.DataFrame, names: Sequence[str],
-              paper: dict[str, PaperRef] | None = None,
-              plane_tolerance: float = 0.05) -> pd.DataFrame:
+              paper: dict[str, PaperRef] | None = None) -> pd.DataFrame:
     """Per variant (in ``names`` order): the aggregates of eq. (37)-(39) with 95 %
     intervals, beside the paper's numbers (NaN where absent).
 
     Columns: ``variant, rounds, successes``; ``success_rate``, ``collision_free_rate``,
-    ``enclosed_success_rate``, ``caged_rate`` each with Wilson ``_lo``/``_hi``; ``axis_error`` and
-    ``steps`` (means over successful rounds) each with ``_ci`` (``1.96 s / sqrt(n)``);
-    ``min_clearance`` (mean over all rounds, m); ``paper_success_rate``,
-    ``paper_axis_error``, ``paper_steps``. Ours, for what the headline hides:
-    ``gap_test_rate`` (the paper's test ``final_gap < 2 r_tar`` at the end, whatever
-    stopped the plan), ``start_collision_rate`` (C0 itself touches the expanded target:
-    no plan from it can be collision-free), ``caged_clear_start_rate`` (caged among the
-    rounds whose start is clear), ``caged_after_exit_rate`` (``caged`` with the collision
-    test counted only after the plan first was clear: a start inside the expanded target
-    that the plan leaves and never re-enters passes), each with ``_lo``/``_hi``;
-    ``max_step`` (the largest single-step ``max |delta q|`` of any round, rad).
+    ``enclosed_success_rate``, ``encircled_rate`` each with Wilson ``_lo``/``_hi``;
+    ``axis_error`` and ``steps`` (means over successful rounds) each with ``_ci``
+    (``1.96 s / sqrt(n)``); ``min_clearance`` (mean over all rounds, m);
+    ``paper_success_rate``, ``paper_axis_error``, ``paper_steps``. Ours, for what the
+    headline hides, each with ``_lo``/``_hi``: ``gap_test_rate`` (the paper's test
+    ``final_gap < 2 r_tar`` at the end, whatever stopped the plan),
+    ``start_collision_rate`` (the start itself overlaps the target: no plan from it can
+    be collision-free), ``encircled_clear_start_rate`` (encircled among the rounds
+    whose start is clear), ``axial_escape_rate`` (among the encircled rounds: the
+    target can slide out along its axis); ``rejected_draws`` (mean target draws
+    rejected per round, ``scenario.invalid_starts: resample``) and ``max_step`` (the
+    largest single-step ``max |delta q|`` of any round, rad).
     """
     paper = paper or {}
     nan = lambda x: float("nan") if x is None else float(x)  # noqa: E731
@@ -324,26 +354,19 @@ def summarize(runs: pd.DataFrame, names: Sequence[str],
         d = runs[runs["variant"] == name]
         n = len(d)
         ok = d["success"].to_numpy(bool)
-        row: dict[str, Any] = {"variant": name, "rounds": n, "successes": int(ok.sum())}
-        rates = {"success_rate": ok, "collision_free_rate": d["collision_free"].to_numpy(bool),
-                 "enclosed_success_rate": ok & d["enclosed"].to_numpy(bool),
-                 "caged_rate": d["caged"].to_numpy(bool)}
-        for key, flags in rates.items():
-            lo, hi = metrics.wilson_interval(int(flags.sum()), n)
-            row.update({key: metrics.success_rate(flags), f"{key}_lo": lo, f"{key}_hi": hi})
+        enc = d["encircled"].to_numpy(bool)
         clear = d["start_clearance"].to_numpy(float) >= 0
-        after_exit = metrics.caged(ok, ~(d["exit_clearance"].to_numpy(float) >= 0),
-                                   d["enveloping_angle"].to_numpy(float),
-                                   d["plane_offset"].to_numpy(float), plane_tolerance)
-        more = {"gap_test_rate": d["final_gap"].to_numpy(float) < 2 * d["r_tar"].to_numpy(float),
-                "start_collision_rate": ~clear, "caged_after_exit_rate": after_exit}
-        for key, flags in more.items():
-            lo, hi = metrics.wilson_interval(int(flags.sum()), n)
-            row.update({key: metrics.success_rate(flags), f"{key}_lo": lo, f"{key}_hi": hi})
-        caged_clear = d["caged"].to_numpy(bool)[clear]
-        lo, hi = metrics.wilson_interval(int(caged_clear.sum()), int(clear.sum()))
-        row.update({"caged_clear_start_rate": metrics.success_rate(caged_clear),
-                    "caged_clear_start_rate_lo": lo, "caged_clear_start_rate_hi": hi,
+        row: dict[str, Any] = {"variant": name, "rounds": n, "successes": int(ok.sum())}
+        for key, flags in {
+            "success_rate": ok, "collision_free_rate": d["collision_free"].to_numpy(bool),
+            "enclosed_success_rate": ok & d["enclosed"].to_numpy(bool),
+            "encircled_rate": enc,
+            "gap_test_rate": d["final_gap"].to_numpy(float) < 2 * d["r_tar"].to_numpy(float),
+            "start_collision_rate": ~clear, "encircled_clear_start_rate": enc[clear],
+            "axial_escape_rate": d["axial_escape"].to_numpy(bool)[enc],
+        }.items():
+            _rate(row, key, flags)
+        row.update({"rejected_draws": float(d["rejected_draws"].mean()) if n else float("nan"),
                     "max_step": float(d["max_dq"].max()) if n else float("nan")})
         for key in ("axis_error", "steps"):
             values = d[key].to_numpy(float)
@@ -372,7 +395,7 @@ def summary_markdown(summary: pd.DataFrame, note: str = "") -> str:
     ``markdown_cell``); ``note`` (e.g. why the paper's values are not shown) follows it."""
     head = ("| variant | rounds | success (ours) | success (paper) | axis error (ours) | "
             "axis error (paper) | steps (ours) | steps (paper) | collision-free | "
-            "enclosed success | caged | mean min clearance (m) |")
+            "enclosed success | encircled | mean min clearance (m) |")
     lines = [head, "|" + "---|" * 12]
     for r in summary.itertuples(index=False):
         lines.append(
@@ -380,7 +403,7 @@ def summary_markdown(summary: pd.DataFrame, note: str = "") -> str:
             f"{_fmt(r.paper_success_rate, '.1%')} | {_fmt(r.axis_error, '.5f')} | "
             f"{_fmt(r.paper_axis_error, '.5f')} | {_fmt(r.steps, '.2f')} | "
             f"{_fmt(r.paper_steps, '.2f')} | {_fmt(r.collision_free_rate, '.1%')} | "
-            f"{_fmt(r.enclosed_success_rate, '.1%')} | {_fmt(r.caged_rate, '.1%')} | "
+            f"{_fmt(r.enclosed_success_rate, '.1%')} | {_fmt(r.encircled_rate, '.1%')} | "
             f"{_fmt(r.min_clearance, '.4f')} |"
         )
     if note:
@@ -507,8 +530,7 @@ class Results:
 
     def summary(self) -> pd.DataFrame:
         """``summarize`` of the rows, with the paper values where they apply (``paper``)."""
-        return summarize(self.runs, self.names, self.paper,
-                         self.config.envelop.plane_tolerance)
+        return summarize(self.runs, self.names, self.paper)
 
     def target(self, row) -> Target:
         """The ``Target`` of one ``runs.parquet`` row (axis ``Rz(axis_angle) e_y``, as the

@@ -40,10 +40,19 @@ def group_variants(variants: tuple[ResolvedVariant, ...]) -> list[list[int]]:
     return list(groups.values())
 
 
-def round_targets(resolved: Resolved, rounds: np.ndarray) -> scenarios.TargetSet:
-    """The targets of the given rounds of the resolved experiment."""
+def round_targets(resolved: Resolved, rounds: np.ndarray,
+                  seed: int | None = None) -> scenarios.TargetSet:
+    """The targets of the given rounds of the resolved experiment, drawn with ``seed``
+    (default ``config.seed``). With ``scenario.invalid_starts: resample`` every target
+    clears each variant's start configuration of its round (``start_configurations``)."""
     cfg = resolved.config
-    return scenarios.targets(cfg.scenario, resolved.robot, cfg.seed, rounds, resolved.dtype)
+    starts = None
+    if scenarios.invalid_starts(cfg.scenario) == "resample":
+        c0s = dict.fromkeys(v.c0 for v in resolved.variants)  # distinct, in order
+        starts = np.stack([scenarios.start_configurations(c0, cfg.seed, rounds,
+                                                          cfg.c0_perturbation) for c0 in c0s])
+    return scenarios.targets(cfg.scenario, resolved.robot, cfg.seed if seed is None else seed,
+                             rounds, resolved.dtype, starts)
 
 
 def start_configurations(resolved: Resolved, rounds: np.ndarray,
@@ -79,8 +88,7 @@ def plan_rounds(
         for k, v in enumerate(members):
             part = pl.Outcome(*(a[k * n:(k + 1) * n] for a in out))
             frames.append(results.outcome_rows(resolved.config.seed, v.name, ts, part,
-                                               resolved.robot.n_segments,
-                                               resolved.config.envelop.plane_tolerance))
+                                               resolved.robot.n_segments))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -198,8 +206,7 @@ def finish(resolved: Resolved, out: Path, manifest: dict, meta: dict,
     traj = record_trajectories(resolved, runs, compile_reporter(progress))
     if traj is not None:
         results.write_table(out / results.TRAJECTORIES, traj, meta)
-    summary = results.summarize(runs, resolved.variant_names, resolved.paper,
-                                resolved.config.envelop.plane_tolerance)
+    summary = results.summarize(runs, resolved.variant_names, resolved.paper)
     storage.atomic_write_text(out / results.SUMMARY_CSV, summary.to_csv(index=False))
     note = results.paper_note(resolved.config, resolved.robot)
     storage.atomic_write_text(out / results.SUMMARY_MD, results.summary_markdown(summary, note))

@@ -13,6 +13,20 @@ defaults. Nothing else branches on the kind.
 Every random round draws from its own key ``fold_in(PRNGKey(seed), round)``, so a
 round's target does not depend on the batch size, the chunking or which other rounds
 run.
+
+Valid starts. A box draw may put the solid target cylinder through the arm at the
+round's start configuration (``contact.clearance < 0``: about a fifth of Table 3's
+draws at r_tar = 0.12 m, L = 0.5 m from the spatial C0), a placement no real target can
+have. ``invalid_starts: keep`` (the default, the paper's Monte Carlo) plans for every
+draw as it comes; ``invalid_starts: resample`` (``box`` only) redraws such a round until
+its target clears the start of *every* variant (each variant's own C0, perturbed per
+round as ``start_configurations``), so all variants of a round still plan for one
+target. Attempt 0 is the ``keep`` draw itself, so a round whose first draw is valid keeps
+its target bit for bit; attempt ``k >= 1`` draws the same distribution from
+``fold_in(fold_in(round key, 2), k)`` (salt 1 is the start perturbation's). So a
+round's target depends on (seed, round, its starts, robot, scenario) only, never on the
+batch, the chunking or the other rounds; ``TargetSet.rejected`` counts the draws it
+rejected (``valid_box_targets``; at most ``MAX_DRAWS`` attempts, then a ``ConfigError``).
 """
 
 from __future__ import annotations
@@ -25,7 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import grasping, kinematics
+from jaxcr import contact, grasping, kinematics
+from jaxcr.errors import ConfigError
 from jaxcr.robot import Robot
 from jaxcr.target import Target
 
@@ -53,6 +68,13 @@ AXIS_ANGLE = (math.pi / 6, math.pi / 3)
 DELIVERY_BENDS = (-0.2, 0.0, 0.2)
 #: Points per axis of the ``grid`` kind: x, y, z over the box, axis angles over their range.
 GRID = {"x": 5, "y": 5, "z": 3, "axis_angle": 1}
+#: What a scenario does with a draw whose target overlaps the arm at the round's start.
+InvalidStarts = Literal["keep", "resample"]
+#: Attempts per round of ``invalid_starts: resample`` before it gives up (the round's
+#: target region then (almost) always overlaps the start).
+MAX_DRAWS = 1000
+#: Salt of the redraws: attempt ``k >= 1`` uses ``fold_in(fold_in(round key, 2), k)``.
+REDRAW_SALT = 2
 
 
 class Spec(Protocol):
@@ -63,6 +85,7 @@ class Spec(Protocol):
     target_length: float
     axis_angle: Sequence[float]
     delivery_bends: Sequence[float]
+    invalid_starts: str  # "keep" | "resample" (read with getattr, default "keep")
 
     @property
     def box(self): ...  # with attributes x, y, z: (min, max) each
@@ -78,6 +101,7 @@ class TargetSet(NamedTuple):
     round: np.ndarray  # (R,) int
     axis_angle: np.ndarray  # (R,) rad, rotation of the y axis about z
     label: np.ndarray  # (R,) str, e.g. "P1" or "" for random rounds
+    rejected: np.ndarray  # (R,) int, draws rejected for overlapping the start (resample)
 
 
 def axis_from_angle(angle) -> np.ndarray:
@@ -123,6 +147,35 @@ def round_uniforms(seed: int, rounds, size: int, salt: int | None = None,
     return np.asarray(u, np.float64)
 
 
+@functools.partial(jax.jit, static_argnames=("size",))
+def _redraw_uniforms(seed, rounds, attempt, size: int):
+    """``(R, size)`` float32 uniforms on ``[0, 1)`` of redraw ``attempt`` (traced: one
+    program for every attempt) from ``fold_in(fold_in(round key, REDRAW_SALT), attempt)``."""
+    keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(seed), r))(rounds)
+    keys = jax.vmap(lambda k: jax.random.fold_in(jax.random.fold_in(k, REDRAW_SALT),
+                                                 attempt))(keys)
+    return jax.vmap(lambda k: jax.random.uniform(k, (size,), jnp.float32))(keys)
+
+
+def draw_uniforms(seed: int, rounds, size: int, attempt: int = 0) -> np.ndarray:
+    """``(R, size)`` float64 copies of the float32 uniforms of draw ``attempt`` of each
+    round: attempt 0 is ``round_uniforms(seed, rounds, size)`` (today's draw), attempt
+    ``k >= 1`` comes from ``fold_in(fold_in(round key, REDRAW_SALT), k)``."""
+    if attempt == 0:
+        return round_uniforms(seed, rounds, size)
+    rounds = jnp.asarray(np.asarray(rounds, np.int64), jnp.uint32)
+    u = _redraw_uniforms(jnp.asarray(seed), rounds, jnp.asarray(attempt, jnp.uint32),
+                         size=size)
+    return np.asarray(u, np.float64)
+
+
+def _box_draw(u, x, y, z, axis_angle) -> np.ndarray:
+    """``(R, 4)`` centre x, y, z and axis angle from ``(R, 4)`` uniforms."""
+    lo = np.array([x[0], y[0], z[0], axis_angle[0]], np.float32).astype(np.float64)
+    hi = np.array([x[1], y[1], z[1], axis_angle[1]], np.float32).astype(np.float64)
+    return lo + u * (hi - lo)
+
+
 def box_targets(
     seed: int,
     rounds,
@@ -140,14 +193,110 @@ def box_targets(
       seed: experiment seed. rounds: ``(R,)`` round indices (any subset, any order).
     """
     rounds = np.asarray(rounds, dtype=np.int64)
-    lo = np.array([x[0], y[0], z[0], axis_angle[0]], np.float32).astype(np.float64)
-    hi = np.array([x[1], y[1], z[1], axis_angle[1]], np.float32).astype(np.float64)
-    draw = lo + round_uniforms(seed, rounds, 4) * (hi - lo)
+    draw = _box_draw(round_uniforms(seed, rounds, 4), x, y, z, axis_angle)
     return TargetSet(
         targets=_targets(draw[:, :3], draw[:, 3], r_tar, length, dtype),
         round=rounds,
         axis_angle=draw[:, 3],
         label=np.full(rounds.shape, "", dtype=object),
+        rejected=np.zeros(rounds.shape, np.int64),
+    )
+
+
+#: ``start_clearance`` pads its (start, target) lanes to a multiple of this, so batches
+#: of up to this many lanes (a part's rounds x variants, a last shorter part) share one
+#: compiled program.
+CLEARANCE_LANES = 1024
+
+
+@jax.jit
+def _lane_clearance(robot: Robot, q, centre, axis, radius, length):
+    """``(L,)`` ``contact.clearance`` of lanes of (configuration, target): one program
+    (``robot`` is a pytree argument)."""
+    target = Target(centre=centre, axis=axis, radius=radius, length=length)
+    return contact.clearance(robot, kinematics.forward(robot, q), target)
+
+
+def start_clearance(robot: Robot, targets: Target, starts) -> np.ndarray:
+    """``(R,)`` each round's clearance (m, < 0: overlap) between the arm at each of its
+    start configurations ``starts`` (``(V, R, 2S)`` or ``(R, 2S)``: one per variant) and
+    its solid target (``targets``, leaves ``(R, ...)``): the smallest over the starts.
+
+    Computed in float64 where JAX has it, whatever the run's precision, on the ``V R``
+    lanes padded to a multiple of ``CLEARANCE_LANES`` (each lane's value does not depend
+    on the others)."""
+    starts = np.asarray(starts, np.float64)
+    starts = starts[None] if starts.ndim == 2 else starts
+    n_v, n_r = starts.shape[:2]
+    n = n_v * n_r
+    pad = -n % CLEARANCE_LANES
+    lane = np.concatenate([np.arange(n), np.zeros(pad, np.int64)])  # padding: lane 0
+    q = starts.reshape(n, -1)[lane]
+    leaves = [np.tile(np.asarray(a, np.float64), (n_v,) + (1,) * (np.ndim(a) - 1))[lane]
+              for a in (targets.centre, targets.axis, targets.radius, targets.length)]
+    c = _lane_clearance(robot, jnp.asarray(q), *map(jnp.asarray, leaves))
+    return np.asarray(c, np.float64)[:n].reshape(n_v, n_r).min(axis=0)
+
+
+def valid_box_targets(
+    seed: int,
+    rounds,
+    robot: Robot,
+    starts,
+    r_tar: float = 0.12,
+    length: float = TARGET_LENGTH,
+    x=BOX["x"],
+    y=BOX["y"],
+    z=BOX["z"],
+    axis_angle=AXIS_ANGLE,
+    dtype=np.float64,
+    max_draws: int = MAX_DRAWS,
+) -> TargetSet:
+    """``box_targets`` with every target clear of the arm at its round's starts
+    (``invalid_starts: resample``, module docstring): a round whose draw overlaps
+    (``start_clearance < 0``) is drawn again, attempt ``k`` from ``draw_uniforms(...,
+    attempt=k)``, until it clears; ``rejected`` counts its rejected draws (0: the
+    ``box_targets`` draw, bit for bit).
+
+    Args:
+      starts: ``(V, R, 2S)`` (or ``(R, 2S)``) each variant's start configuration of each
+        round, in the order of ``rounds``.
+      max_draws: attempts per round before a ``ConfigError`` naming
+        ``scenario.invalid_starts`` and the round.
+
+    Every attempt draws and tests all ``R`` rounds (one batch shape: one compile of each
+    program); only rounds still pending take the new draw, and the loop stops as soon as
+    none is, so a round's target depends on (seed, round, its starts) only.
+    """
+    rounds = np.asarray(rounds, dtype=np.int64)
+    starts = np.asarray(starts, np.float64)
+    starts = starts[None] if starts.ndim == 2 else starts
+    if starts.shape[1] != len(rounds):
+        raise ValueError(f"starts: expected (V, {len(rounds)}, 2S), got {starts.shape}")
+    draw = np.zeros((len(rounds), 4))
+    rejected = np.zeros(len(rounds), np.int64)
+    pending = np.ones(len(rounds), bool)
+    for attempt in range(max_draws):
+        if not pending.any():
+            break
+        d = _box_draw(draw_uniforms(seed, rounds, 4, attempt), x, y, z, axis_angle)
+        trial = _targets(d[:, :3], d[:, 3], r_tar, length, np.float64)
+        ok = pending & (start_clearance(robot, trial, starts) >= 0)
+        draw[ok] = d[ok]
+        rejected[ok] = attempt
+        pending &= ~ok
+    if pending.any():
+        r = int(rounds[np.argmax(pending)])
+        raise ConfigError("scenario.invalid_starts",
+                          f"resample: round {r} found no target clear of its start "
+                          f"configuration in {max_draws} draws (the box lies on the arm?); "
+                          "use keep or another box")
+    return TargetSet(
+        targets=_targets(draw[:, :3], draw[:, 3], r_tar, length, dtype),
+        round=rounds,
+        axis_angle=draw[:, 3],
+        label=np.full(rounds.shape, "", dtype=object),
+        rejected=rejected,
     )
 
 
@@ -163,6 +312,7 @@ def table2_targets(r_tar: float = 0.12, length: float = TARGET_LENGTH,
         round=np.arange(len(names)),
         axis_angle=angle,
         label=np.array(names, dtype=object),
+        rejected=np.zeros(len(names), np.int64),
     )
 
 
@@ -196,6 +346,7 @@ def planar_targets(
         round=np.arange(n),
         axis_angle=np.zeros(n),
         label=np.array([f"bend{b:+.2f}" for b in delivery_bends], dtype=object),
+        rejected=np.zeros(n, np.int64),
     )
 
 
@@ -232,6 +383,7 @@ def grid_targets(
         round=np.arange(len(mesh)),
         axis_angle=mesh[:, 3],
         label=np.array([",".join(map(str, i)) for i in index], dtype=object),
+        rejected=np.zeros(len(mesh), np.int64),
     )
 
 
@@ -284,6 +436,9 @@ def paper_mismatch(spec: Spec) -> str:
                     f"Table 3 has {list(BOX[axis])}")
     if not close(spec.axis_angle, AXIS_ANGLE):
         return f"scenario.axis_angle: {list(spec.axis_angle)}, the paper's Table 3 has [pi/6, pi/3]"
+    if invalid_starts(spec) != "keep":
+        return (f"scenario.invalid_starts: {invalid_starts(spec)}, the paper's Table 3 keeps "
+                "every draw")
     return ""
 
 
@@ -310,18 +465,34 @@ def take(ts: TargetSet, index: np.ndarray) -> TargetSet:
         round=np.asarray(ts.round)[index],
         axis_angle=np.asarray(ts.axis_angle)[index],
         label=np.asarray(ts.label)[index],
+        rejected=np.asarray(ts.rejected)[index],
     )
 
 
-def targets(spec: Spec, robot: Robot, seed: int, rounds, dtype=np.float64) -> TargetSet:
+def invalid_starts(spec: Spec) -> str:
+    """``spec.invalid_starts`` (``"keep"`` for a spec without that field)."""
+    return getattr(spec, "invalid_starts", "keep")
+
+
+def targets(spec: Spec, robot: Robot, seed: int, rounds, dtype=np.float64,
+            starts=None) -> TargetSet:
     """The targets of rounds ``rounds`` of scenario ``spec``.
 
-    ``box`` draws each round from its own key; the fixed kinds (``table2``, ``planar``,
+    ``box`` draws each round from its own key; with ``invalid_starts: resample`` it redraws
+    the rounds whose target overlaps the arm at any of their ``starts`` (``(V, R, 2S)``,
+    required then: ``valid_box_targets``). The fixed kinds (``table2``, ``planar``,
     ``grid``) index their targets by round (round ``k`` is the k-th target).
     """
     rounds = np.asarray(rounds, dtype=np.int64)
     if spec.kind == "box":
         box = spec.box
+        if invalid_starts(spec) == "resample":
+            if starts is None:
+                raise ValueError("scenarios.targets: invalid_starts resample needs the "
+                                 "rounds' start configurations (runner.round_targets)")
+            return valid_box_targets(seed, rounds, robot, starts, spec.r_tar,
+                                     spec.target_length, box.x, box.y, box.z,
+                                     spec.axis_angle, dtype)
         return box_targets(seed, rounds, spec.r_tar, spec.target_length,
                            box.x, box.y, box.z, spec.axis_angle, dtype)
     if spec.kind == "table2":

@@ -4,8 +4,10 @@ The paper moves ``q + dt dQ``. ``cap`` (used by the ``physical`` reading) scales
 down so that ``max |delta q| <= max_joint_step``. The other two forms are ours
 (``Options.step_control``):
 
-* ``backtrack``: the capped step is halved until no key point enters the target
-  expanded by ``r_CR`` (or, from a start inside it, none goes deeper);
+* ``backtrack``: the capped step is halved until the whole path to it is certified
+  clear of the solid target (``contact.swept_clearance`` >= 0: the link tubes of radius
+  ``r_CR``, exact distances, a bound on how far any backbone point moves), or, from a
+  start that already overlaps the target, until its end goes no deeper;
 * ``slide``: first the part of dQ that pushes key points near the target into it is
   projected out (the step slides along the surface), then ``backtrack``, trying the
   direction that raises the clearance last.
@@ -20,7 +22,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxcr import kinematics, metrics, target as tg
+from jaxcr import contact, kinematics, target as tg
 from jaxcr.params import Params
 from jaxcr.robot import Robot
 
@@ -33,11 +35,14 @@ class Move(NamedTuple):
       halvings: int32, how many times the capped step was halved (0 without
         backtracking; the number of candidates when none was accepted).
       stalled: no candidate was accepted, so ``q`` is the current configuration.
+      swept: a certified lower bound on the clearance along the move (m; ``inf`` where
+        it is left to the next observation: ``cap`` and stalls).
     """
 
     q: jnp.ndarray
     halvings: jnp.ndarray
     stalled: jnp.ndarray
+    swept: jnp.ndarray
 
 
 def cap(delta: jnp.ndarray, max_joint_step) -> jnp.ndarray:
@@ -51,16 +56,25 @@ def cap(delta: jnp.ndarray, max_joint_step) -> jnp.ndarray:
     return delta * jnp.where(capped, max_joint_step / jnp.maximum(size, 1e-30), 1.0)
 
 
-def backtrack(robot: Robot, q: jnp.ndarray, delta: jnp.ndarray, clearance: jnp.ndarray,
-              target: tg.Target, n: int, limit: Callable[[jnp.ndarray], jnp.ndarray],
+def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: jnp.ndarray,
+              links: jnp.ndarray, target: tg.Target, n: int,
+              limit: Callable[[jnp.ndarray], jnp.ndarray],
               escape: jnp.ndarray | None = None) -> Move:
     """The first acceptable of ``limit(q + delta / 2^i)``, i = 0..n, then (with ``escape``,
     ``(2S,)``) ``limit(q + escape / 2^j)``, j = 0..3.
 
-    A candidate is acceptable when its clearance (``metrics.clearance``: key points to
-    the target expanded by ``r_CR``) is >= 0 or >= the current ``clearance``: the move
-    never enters the expanded target and, from inside it, never goes deeper. When none
-    is, the lane stays at ``q`` for this period (a stall).
+    ``kin``: the kinematics at ``q``; ``links``: ``(n_links,)`` the link clearances at
+    ``q`` (``contact.link_clearances``). A candidate is acceptable when the path to it is
+    certified clear of the solid target (its swept bound >= 0) or, when ``q`` itself
+    overlaps the target, when the candidate's clearance is no worse than ``q``'s: once
+    clear, the plan never touches the target again, on its configurations or between
+    them. When none is acceptable, the lane stays at ``q`` for this period (a stall).
+
+    The swept bound of a candidate is the better of two certificates: the direct one,
+    ``contact.swept_clearance`` from ``q`` to it, and (when the limits cut no candidate,
+    so the halved candidates lie on the path to it) the chain of the intervals between
+    consecutive halvings, each ``contact.swept_clearance`` with its share of the full
+    step's ``contact.motion_bound``: the same clearances, a finer subdivision.
     """
     scale = 0.5 ** jnp.arange(n + 1, dtype=q.dtype)
     steps = scale[:, None] * delta[None, :]
@@ -68,12 +82,26 @@ def backtrack(robot: Robot, q: jnp.ndarray, delta: jnp.ndarray, clearance: jnp.n
         esc = (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None] * escape[None, :]
         steps = jnp.concatenate([steps, esc], 0)
     cand = limit(q[None, :] + steps)  # (C, 2S)
-    c_new = metrics.clearance(robot, kinematics.forward(robot, cand), target)  # (C,)
-    ok = (c_new >= 0) | (c_new >= clearance)
+    c_links = contact.link_clearances(robot, kinematics.forward(robot, cand), target)  # (C, L)
+    swept = contact.swept_clearance(links[None, :], c_links,
+                                    contact.motion_bound(robot, kin, cand - q[None, :]))
+    # the chain over the halvings: interval i between candidates i + 1 and i (length
+    # 2^-(i+1) of the full step), and the first interval from q to candidate n
+    full = contact.motion_bound(robot, kin, delta)  # (L,)
+    half = c_links[: n + 1]
+    inner = contact.swept_clearance(half[1:], half[:-1], scale[1:, None] * full[None, :])
+    first = contact.swept_clearance(links, half[n], scale[n] * full)
+    chain = jax.lax.cummin(jnp.concatenate([inner, first[None]]), reverse=True)
+    on_path = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1)
+    best = jnp.where(on_path, jnp.maximum(swept[: n + 1], chain), swept[: n + 1])
+    swept = jnp.concatenate([best, swept[n + 1:]])
+    now = jnp.min(links)
+    ok = (swept >= 0) | ((now < 0) & (jnp.min(c_links, -1) >= now))
     i = jnp.argmax(ok)
     stalled = ~jnp.any(ok)
     return Move(jnp.where(stalled, q, cand[i]),
-                jnp.where(stalled, cand.shape[0], i).astype(jnp.int32), stalled)
+                jnp.where(stalled, cand.shape[0], i).astype(jnp.int32), stalled,
+                jnp.where(stalled, jnp.inf, swept[i]))
 
 
 def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndarray,
@@ -82,12 +110,13 @@ def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndar
     escape direction; each ``(2S,)``.
 
     ``G = sum_i w_i grad_q d_i`` over the key points, ``w_i = relu(m - d_i) / m``
-    (m = ``slide_margin``, d_i the distance to the expanded finite cylinder,
+    (m = ``slide_margin``, d_i the key point's clearance from the solid target,
+    ``contact.point_clearance``,
     ``grad_q d_i = J_i^T n_i``); when ``dq . G < 0`` the component of dq along G is
     removed. The escape direction is ``grad_q`` of the deepest key point's distance,
     scaled to ``max |.| = max_joint_step``.
     """
-    d, n = tg.cylinder_distance(target, kin.key_points, robot.r_cr)
+    d, n = contact.point_clearance(robot, target, kin.key_points)
     w = jax.nn.relu(params.slide_margin - d) / params.slide_margin
     g = kinematics.key_point_jacobian_transpose(robot, q, w[:, None] * n, kin)
     gg = jnp.sum(g * g)

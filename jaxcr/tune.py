@@ -21,7 +21,7 @@ variants, paper) plus a ``tune:`` section::
       search:                     # any subset of Params leaves, in [low, high]
         - {name: k_rot, low: 0.2, high: 20, log: true}                  # shared
         - {name: k_atto, low: 0.2, high: 20, variants: [with_posture]}  # one variant
-      weights: {caged: 1.0, collision_free: 0.5, axis_error: 0.1, steps: 0.1}
+      weights: {encircled: 1.0, collision_free: 0.5, axis_error: 0.1, steps: 0.1}
       evaluation: {seed: 1, rounds: 1000}   # held-out seed of the final evaluation
 
 Iteration ``i`` plans every candidate (plus the current mean, which the history
@@ -70,7 +70,7 @@ from matplotlib.figure import Figure
 from pydantic import Field
 
 from jaxcr import (cli, distributed, engine, es, objectives, results, runner, runtime,
-                   scenarios, storage)
+                   storage)
 from jaxcr import config as cfg
 from jaxcr import planner as pl
 from jaxcr.errors import ConfigError, show, suggest
@@ -84,7 +84,7 @@ CURVE = "learning_curve.png"
 EVALUATION = "evaluation"
 #: ``history.parquet``'s fixed columns; then ``value/<param>`` per tuned value and
 #: ``<metric>/<variant>`` for the current mean's success_rate, collision_free_rate,
-#: caged_rate, axis_error, steps, max_dq on the iteration's targets.
+#: encircled_rate, axis_error, steps, max_dq on the iteration's targets.
 HISTORY_COLUMNS = ("iteration", "objective", "population_min", "population_mean", "wall_s")
 
 
@@ -112,7 +112,7 @@ class Evaluation(cfg._Model):
 class Weights(cfg._Model):
     """``objectives.PlannerWeights`` (the ``planner`` objective)."""
 
-    caged: Annotated[float, Field(ge=0)] = 1.0
+    encircled: Annotated[float, Field(ge=0)] = 1.0
     collision_free: Annotated[float, Field(ge=0)] = 0.5
     axis_error: Annotated[float, Field(ge=0)] = 0.1
     steps: Annotated[float, Field(ge=0)] = 0.1
@@ -260,8 +260,7 @@ def check(resolved: cfg.Resolved) -> Space:
 
 
 #: The per-round outcomes a population's metrics are made of (``Tuner.outcomes``).
-OUTCOME_FIELDS = ("success", "collided", "enveloping_angle", "plane_offset", "axis_error",
-                  "steps", "max_dq")
+OUTCOME_FIELDS = ("success", "collided", "encircled", "axis_error", "steps", "max_dq")
 
 
 class Tuner:
@@ -284,7 +283,7 @@ class Tuner:
             resolved.config.paper[n].steps)] if n in resolved.config.paper else [np.nan] * 3
             for n in resolved.variant_names], np.float64)
         w = tune.weights
-        self.weights = objectives.PlannerWeights(w.caged, w.collision_free, w.axis_error,
+        self.weights = objectives.PlannerWeights(w.encircled, w.collision_free, w.axis_error,
                                                  w.steps, w.steps_scale)
 
     def rounds(self, iteration: int) -> np.ndarray:
@@ -298,9 +297,8 @@ class Tuner:
     def population(self, out: dict[str, np.ndarray]) -> objectives.PopulationMetrics:
         """``(M, V)`` metrics of ``outcomes`` (``(M, V, R)`` arrays)."""
         return objectives.population_metrics(
-            out["success"] > 0, out["collided"] > 0, out["enveloping_angle"],
-            out["plane_offset"], out["axis_error"], out["steps"], out["max_dq"],
-            self.resolved.config.envelop.plane_tolerance)
+            out["success"] > 0, out["collided"] > 0, out["encircled"] > 0,
+            out["axis_error"], out["steps"], out["max_dq"])
 
     def outcomes(self, u: np.ndarray, iteration: int) -> dict[str, np.ndarray]:
         """The per-round outcomes ``OUTCOME_FIELDS`` of candidates ``u`` ``(M, D)`` on the
@@ -308,7 +306,7 @@ class Tuner:
         ``u`` over processes gives the same rows (``ActorPool``)."""
         res = self.resolved
         rounds = self.rounds(iteration)
-        ts = scenarios.targets(res.config.scenario, res.robot, self.tune.seed, rounds, res.dtype)
+        ts = runner.round_targets(res, rounds, seed=self.tune.seed)
         q0 = runner.start_configurations(res, rounds)
         values = self.space.values(u)
         n_m, n_r, n_v = len(values), len(rounds), len(res.variants)
@@ -425,12 +423,12 @@ def evaluation_markdown(start: pd.DataFrame, tuned: pd.DataFrame) -> str:
     def mean(r, k, spec):
         return "–" if math.isnan(r[k]) else f"{r[k]:{spec}} ± {r[k + '_ci']:{spec}}"
 
-    lines = ["| variant | params | success | collision-free | caged | axis error | steps |",
+    lines = ["| variant | params | success | collision-free | encircled | axis error | steps |",
              "|---|---|---|---|---|---|---|"]
     for (_, a), (_, b) in zip(start.iterrows(), tuned.iterrows()):
         for label, r in (("start", a), ("tuned", b)):
             lines.append(f"| {r['variant']} | {label} | {rate(r, 'success_rate')} | "
-                         f"{rate(r, 'collision_free_rate')} | {rate(r, 'caged_rate')} | "
+                         f"{rate(r, 'collision_free_rate')} | {rate(r, 'encircled_rate')} | "
                          f"{mean(r, 'axis_error', '.4f')} | {mean(r, 'steps', '.1f')} |")
     return "\n".join(lines) + "\n"
 

@@ -28,6 +28,7 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
+    extra = np.random.default_rng(seed + 1)  # the columns added later, so rng's draws stay
     resolved = cfg.resolve(cfg.validate_data({
         "name": "synthetic", "seed": seed, "rounds": n_rounds,
         "options": {"max_steps": max_steps}, "c0": list(scenarios.C0_SPATIAL),
@@ -43,7 +44,8 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
     ts = scenarios.TargetSet(
         targets=Target(pos, scenarios.axis_from_angle(angle), np.full(n_rounds, 0.12),
                        np.full(n_rounds, 0.5)),
-        round=np.arange(n_rounds), axis_angle=angle, label=np.full(n_rounds, "", object))
+        round=np.arange(n_rounds), axis_angle=angle, label=np.full(n_rounds, "", object),
+        rejected=extra.integers(0, 3, n_rounds))
     rows, trajs = [], []
     for k, name in enumerate(variants):
         status = np.array([planner.SUCCESS, planner.STEP_LIMIT] * (n_rounds // 2)
@@ -54,6 +56,7 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
         steps[status == planner.NON_FINITE] = 3
         collided = np.zeros(n_rounds, bool)
         collided[np.flatnonzero(success)[:1]] = True
+        blocked = success & (extra.random(n_rounds) < 0.7)
         q_final = np.clip(c0 + rng.normal(0, 0.4, (n_rounds, robot.n_q)), -robot.q_max, robot.q_max)
         out = planner.Outcome(
             status=status, steps=steps, success=success,
@@ -66,8 +69,12 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
             start_clearance=rng.uniform(-0.01, 0.05, n_rounds),
             exit_clearance=rng.uniform(0.0, 0.05, n_rounds),
             backtracks=np.zeros(n_rounds, np.int64), stalls=np.zeros(n_rounds, np.int64),
+            swept_clearance=np.where(collided, -0.01, extra.uniform(0.0, 0.04, n_rounds)),
+            self_clearance=extra.uniform(0.0, 0.1, n_rounds),
+            opening=extra.uniform(0.0, 0.4, n_rounds), blocked=blocked,
+            axial_escape=np.ones(n_rounds, bool), encircled=blocked & ~collided,
             q=q_final)
-        rows.append(results.outcome_rows(seed, name, ts, out, robot.n_segments, 0.05))
+        rows.append(results.outcome_rows(seed, name, ts, out, robot.n_segments))
         for r in traj_rounds:
             n = int(steps[r]) + 1
             s = np.linspace(0.0, 1.0, n)[:, None]

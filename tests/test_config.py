@@ -317,3 +317,24 @@ def test_paper_values_apply_only_to_table3s_scenario():
     same = cfg.load(CONFIGS / "table3.yaml", ["scenario.target_length=1.0", "preset=literal",
                                               "rounds=10", "params.dt=1e-3"])
     assert same.paper == same.config.paper
+
+
+def test_invalid_starts_resample_is_for_box_only(tmp_path):
+    path = write(tmp_path, SMALL)
+    keep = cfg.load(path)
+    assert keep.config.scenario.invalid_starts == "keep"
+    assert cfg.load(path, ["scenario.invalid_starts=keep"]).digest == keep.digest
+    resample = cfg.load(path, ["scenario.invalid_starts=resample"])
+    assert resample.digest != keep.digest
+    for kind in ("table2", "planar", "grid"):
+        text = error_of(path, ["rounds=null", f"scenario.kind={kind}",
+                               "scenario.invalid_starts=resample"])
+        assert text.startswith("scenario.invalid_starts: expected keep for scenario.kind "
+                               f"{kind}"), text
+    assert "scenario.invalid_starts: expected 'keep' or 'resample', got 'drop'" in error_of(
+        path, ["scenario.invalid_starts=drop"])
+    table3 = CONFIGS / "table3.yaml"
+    assert cfg.paper_applies(cfg.load(table3).config, cfg.load(table3).robot)[0]
+    why = cfg.paper_applies(cfg.load(table3, ["scenario.invalid_starts=resample"]).config,
+                            keep.robot)[1]
+    assert why.startswith("scenario.invalid_starts: resample")

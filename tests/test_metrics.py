@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxcr import kinematics, metrics
+from jaxcr import contact, kinematics, metrics
 from jaxcr.params import Options
 from jaxcr.robot import Robot
 from jaxcr.target import Target
@@ -95,7 +95,7 @@ def test_aggregates_eq37_39():
     assert np.isnan(metrics.mean_over_successes([1, 2], [False, False]))
 
 
-# ------------------------------------------------------------------ caged (ours)
+# ------------------------------------------------------------------ encircled (ours)
 
 
 def _curl(bend: float) -> jnp.ndarray:
@@ -105,35 +105,35 @@ def _curl(bend: float) -> jnp.ndarray:
     return jnp.array([0.0, 0.0, 0.0, bend, 0.0, bend, 0.0, bend])
 
 
-def _terms(bend, r_tar, shift=0.0):
+@pytest.mark.parametrize("case", ["wrapped", "half_wrap", "off_plane", "off_slab",
+                                  "colliding"])
+def test_encircled_on_hand_built_configurations(case):
+    bend, r_tar, shift = {"wrapped": (0.6, 0.12, 0.0), "half_wrap": (0.3, 0.12, 0.0),
+                          "off_plane": (0.6, 0.12, 0.1), "off_slab": (0.6, 0.12, 0.3),
+                          "colliding": (0.6, 0.19, 0.0)}[case]
     robot = Robot()
     r_in = 0.065 / np.tan(bend / 2)
     t = Target(jnp.array([r_in, shift, 0.39]), jnp.array([0.0, 1.0, 0.0]), jnp.array(r_tar),
                jnp.array(0.5))
     kin = kinematics.forward(robot, _curl(bend))
-    return metrics.cage_terms(robot, kin, t, Options()), r_in
-
-
-@pytest.mark.parametrize("case", ["wrapped", "half_wrap", "off_plane", "colliding"])
-def test_caged_on_hand_built_configurations(case):
-    bend, r_tar, shift = {"wrapped": (0.6, 0.12, 0.0), "half_wrap": (0.3, 0.12, 0.0),
-                          "off_plane": (0.6, 0.12, 0.1), "colliding": (0.6, 0.19, 0.0)}[case]
-    terms, r_in = _terms(bend, r_tar, shift)
-    caged = bool(metrics.configuration_caged(terms, r_tar, 0.05))
-    gap_ok = float(terms.gap) < 2 * r_tar
-    clear = float(terms.clearance) >= 0
-    wrapped = float(terms.enveloping_angle) > np.pi
-    in_plane = abs(float(terms.plane_offset)) <= 0.05
+    clear = float(metrics.clearance(robot, kin, t))
+    self_c = float(contact.self_clearance(robot, kin))
+    side = metrics.sideways(robot, kin, t, 3)
+    encircled = bool(metrics.encircled(clear, self_c, side.blocked))
     # the polygon sweeps 9 joints x bend around its centre (half links at both ends)
-    np.testing.assert_allclose(float(terms.enveloping_angle), 9 * bend, atol=1e-9)
-    np.testing.assert_allclose(float(terms.plane_offset), -shift, atol=1e-12)
-    if case == "wrapped":
-        assert caged and gap_ok and clear and wrapped and in_plane
-        # the closest key points lie on the polygon's edges: clearance r_in - r_tar - r_CR
-        assert 0 < float(terms.clearance) <= r_in - r_tar - 0.035 + 1e-9
+    np.testing.assert_allclose(float(metrics.enveloping_angle(robot, kin, t, 3)), 9 * bend,
+                               atol=1e-9)
+    assert self_c > 0
+    if case in ("wrapped", "off_plane"):
+        # in the target's plane or 0.1 m off it, the polygon's edges are r_in from the
+        # axis: the tubes clear the side by r_in - r_tar - r_CR, and the ends of the
+        # chain close the loop (the opening between the first and last tube)
+        np.testing.assert_allclose(clear, r_in - r_tar - 0.035, atol=1e-9)
+        assert encircled and bool(side.blocked) and float(side.opening) < 2 * r_tar
+        assert bool(metrics.axial_escape(robot, kin, t))  # one wrap: it slides out
     elif case == "half_wrap":
-        assert not caged and not wrapped and clear and in_plane
-    elif case == "off_plane":
-        assert not caged and not in_plane and gap_ok and clear and wrapped
+        assert clear > 0 and not encircled and not bool(side.blocked)
+    elif case == "off_slab":  # the wrap lies beyond the end face: nothing blocks it
+        assert not bool(side.in_slab) and not encircled
     else:
-        assert not caged and not clear and gap_ok and wrapped and in_plane
+        assert clear < 0 and not encircled

@@ -66,7 +66,11 @@ def test_summary_is_eq_37_39_with_intervals(folder):
         clear = d["start_clearance"].to_numpy() >= 0
         assert row.start_collision_rate == pytest.approx((~clear).mean())
         assert 0 < clear.sum() < len(d)  # the synthetic runs have both kinds of start
-        assert row.caged_clear_start_rate == pytest.approx(d["caged"].to_numpy()[clear].mean())
+        enc = d["encircled"].to_numpy()
+        assert row.encircled_rate == pytest.approx(enc.mean())
+        assert row.encircled_clear_start_rate == pytest.approx(enc[clear].mean())
+        assert row.axial_escape_rate == pytest.approx(d["axial_escape"].to_numpy()[enc].mean())
+        assert row.rejected_draws == pytest.approx(d["rejected_draws"].mean())
         assert row.gap_test_rate == pytest.approx((d["final_gap"] < 2 * d["r_tar"]).mean())
         assert row.max_step == d["max_dq"].max()
     assert list(summary["paper_success_rate"]) == [0.978, 0.726]

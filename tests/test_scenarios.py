@@ -122,3 +122,123 @@ def test_one_program_sampler_draws_what_the_per_key_draws_did():
         ref = jax.vmap(lambda k: jax.random.uniform(k, (8,), jnp.float32, -1.0, 1.0))(salted)
         np.testing.assert_array_equal(
             scenarios.round_uniforms(seed, rounds, 8, salt=1, minval=-1.0), ref)
+
+
+# ------------------------------------------------------------------------ valid starts
+
+VALID = """\
+seed: 0
+rounds: 200
+c0_perturbation: 0.05
+scenario: {kind: box, r_tar: 0.12, target_length: 0.5, invalid_starts: resample}
+variants:
+  - {name: paper_c0}
+  - {name: own_c0, c0: [0.0, 0.1, 0.0, 0.1, 0.0, 0.1, 0.0, 0.1]}
+"""
+
+
+def _resolved(tmp_path, text=VALID, overrides=()):
+    from jaxcr import config as cfg
+
+    path = tmp_path / "valid.yaml"
+    path.write_text(text)
+    return cfg.load(path, list(overrides))
+
+
+def _starts(res, rounds):
+    from jaxcr import runner
+
+    return np.stack([runner.start_configurations(res, rounds, v.c0) for v in res.variants])
+
+
+def test_resample_clears_every_variants_start_and_keeps_valid_first_draws(tmp_path):
+    from jaxcr import runner
+
+    res = _resolved(tmp_path)
+    rounds = np.arange(200)
+    ts = runner.round_targets(res, rounds)
+    starts = _starts(res, rounds)
+    for v_starts in starts:  # every variant's (perturbed) start clears its round's target
+        assert np.all(scenarios.start_clearance(res.robot, ts.targets, v_starts) >= 0)
+    first = scenarios.box_targets(0, rounds, 0.12, 0.5)
+    invalid = scenarios.start_clearance(res.robot, first.targets, starts) < 0
+    assert 10 < invalid.sum() < 100  # some first draws overlap some variant's start
+    np.testing.assert_array_equal(ts.rejected > 0, invalid)
+    keep = ts.rejected == 0  # first draw valid: today's target, bit for bit
+    for a, b in zip(jax.tree.leaves(ts.targets), jax.tree.leaves(first.targets)):
+        np.testing.assert_array_equal(np.asarray(a)[keep], np.asarray(b)[keep])
+    np.testing.assert_array_equal(ts.axis_angle[keep], first.axis_angle[keep])
+    assert not np.any(np.all(ts.targets.centre[~keep] == first.targets.centre[~keep], axis=1))
+    # redraws come from the same box and angle range
+    c = ts.targets.centre
+    assert np.all((c >= [0.2, -0.2, 0.3]) & (c <= [0.4, 0.2, 0.4]))
+    assert np.all((ts.axis_angle >= np.pi / 6) & (ts.axis_angle <= np.pi / 3))
+    np.testing.assert_array_equal(ts.round, rounds)
+
+
+def test_resampled_targets_do_not_depend_on_batch_order_or_chunking(tmp_path):
+    from jaxcr import runner
+
+    res = _resolved(tmp_path)
+    full = runner.round_targets(res, np.arange(200))
+    bad = np.flatnonzero(full.rejected)
+    pick = np.array([bad[0], 150, 3, *bad[-3:]])
+    chunk = np.arange(bad[len(bad) // 2] - 2, bad[len(bad) // 2] + 4)  # one part's rounds
+    for rounds in (pick, pick[::-1], chunk):  # one batch shape: one compile
+        some = runner.round_targets(res, rounds)
+        expect = scenarios.take(full, rounds)
+        for a, b in zip(jax.tree.leaves(some.targets), jax.tree.leaves(expect.targets)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(some.rejected, expect.rejected)
+        np.testing.assert_array_equal(some.axis_angle, expect.axis_angle)
+    assert full.rejected[pick].max() > 0
+
+
+def test_resample_rejects_about_the_start_collision_rate():
+    """At r_tar = 0.12 m, L = 0.5 m, the spatial C0 overlaps about a fifth of the box's
+    targets (22.3 % of seed 0's first 1000 draws)."""
+    robot, rounds = Robot(), np.arange(1000)
+    starts = scenarios.start_configurations(scenarios.C0_SPATIAL, 0, rounds)
+    ts = scenarios.valid_box_targets(0, rounds, robot, starts, 0.12, 0.5)
+    assert 0.17 < np.mean(ts.rejected > 0) < 0.28
+    draws = len(rounds) + ts.rejected.sum()  # every draw is rejected with the same chance
+    assert 0.17 < ts.rejected.sum() / draws < 0.28
+    assert np.all(scenarios.start_clearance(robot, ts.targets, starts) >= 0)
+
+
+def test_keep_is_todays_draw_and_fixed_kinds_reject_nothing(tmp_path):
+    from jaxcr import runner
+
+    res = _resolved(tmp_path, overrides=["scenario.invalid_starts=keep"])
+    rounds = np.arange(200)
+    ts = runner.round_targets(res, rounds)
+    ref = scenarios.box_targets(0, rounds, 0.12, 0.5, dtype=res.dtype)
+    for a, b in zip(jax.tree.leaves(ts), jax.tree.leaves(ref)):
+        np.testing.assert_array_equal(a, b)
+    assert ts.rejected.dtype.kind == "i" and not ts.rejected.any()
+    table2 = scenarios.targets(res.config.scenario.model_copy(update={"kind": "table2"}),
+                               res.robot, 0, np.arange(3))
+    np.testing.assert_array_equal(table2.rejected, [0, 0, 0])
+    with pytest.raises(ValueError, match="start configurations"):
+        scenarios.targets(_resolved(tmp_path).config.scenario, res.robot, 0, rounds)
+
+
+def test_resample_gives_up_with_a_one_line_error():
+    from jaxcr.errors import ConfigError
+
+    rounds = np.arange(6)
+    starts = scenarios.start_configurations(scenarios.C0_SPATIAL, 0, rounds)
+    on_the_arm = {"x": (0.0, 0.02), "y": (-0.02, 0.02), "z": (0.2, 0.3)}
+    with pytest.raises(ConfigError, match=r"scenario.invalid_starts: .*round 0 .* 5 draws"):
+        scenarios.valid_box_targets(0, rounds, Robot(), starts, **on_the_arm, max_draws=5)
+
+
+def test_redraws_come_from_their_own_salted_keys():
+    rounds = np.array([0, 7, 123456])
+    keys = scenarios.round_keys(3, rounds)
+    np.testing.assert_array_equal(scenarios.draw_uniforms(3, rounds, 4, 0),
+                                  scenarios.round_uniforms(3, rounds, 4))
+    for k in (1, 2, 999):
+        sub = jax.vmap(lambda key: jax.random.fold_in(jax.random.fold_in(key, 2), k))(keys)
+        ref = jax.vmap(lambda key: jax.random.uniform(key, (4,), jnp.float32))(sub)
+        np.testing.assert_array_equal(scenarios.draw_uniforms(3, rounds, 4, k), ref)

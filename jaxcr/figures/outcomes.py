@@ -9,29 +9,29 @@ from matplotlib.ticker import MaxNLocator
 
 from jaxcr.figures import draw
 
-#: Every outcome class a round can fall in, worst first: label -> colour. ``caged`` (a
-#: success that holds the target: see the ``caged`` column, where a run has one) is a
-#: class only for tables with that column; "enclosed": ``enveloping_angle > pi``.
+#: Every outcome class a round can fall in, worst first: label -> colour. ``encircled``
+#: (the ``encircled`` column: the swept path clear, the target's sideways escape blocked)
+#: overrides the others; "enclosed": ``enveloping_angle > pi``. Colours from the
+#: colour-blind-safe Okabe-Ito palette.
 OUTCOME_COLORS = {
-    "non-finite": "black",
-    "step limit": "tab:blue",
-    "success, collided": "tab:orange",
-    "success, collided, enclosed": "tab:red",
-    "success, collision-free": "tab:olive",
-    "success, collision-free, enclosed": "tab:green",
-    "caged": "tab:purple",
+    "non-finite": "#000000",
+    "step limit": "#0072B2",
+    "success, collided": "#E69F00",
+    "success, collided, enclosed": "#D55E00",
+    "success, collision-free": "#F0E442",
+    "success, collision-free, enclosed": "#56B4E9",
+    "encircled": "#009E73",
 }
 
 
 def outcome_classes(runs) -> dict[str, str]:
-    """The classes (label -> colour, worst first) a runs table can have: ``caged`` only
-    when it has a ``caged`` column."""
-    return {k: c for k, c in OUTCOME_COLORS.items() if k != "caged" or "caged" in runs}
+    """The classes (label -> colour, worst first) a runs table can have."""
+    return dict(OUTCOME_COLORS)
 
 
 def outcome_category(runs) -> np.ndarray:
     """Per round: its class in ``outcome_classes(runs)``, from ``status``, ``success``,
-    ``collided``, ``enclosed`` and, where present, ``caged``."""
+    ``collided``, ``enclosed`` and ``encircled`` (any round, whatever stopped it)."""
     success = runs["success"].to_numpy(dtype=bool)
     collided = runs["collided"].to_numpy(dtype=bool)
     enclosed = runs["enclosed"].to_numpy(dtype=bool)
@@ -41,8 +41,7 @@ def outcome_category(runs) -> np.ndarray:
         base = success & (collided == hit)
         cat[base] = f"success, {name}"
         cat[base & enclosed] = f"success, {name}, enclosed"
-    if "caged" in runs:
-        cat[success & runs["caged"].to_numpy(dtype=bool)] = "caged"
+    cat[runs["encircled"].to_numpy(dtype=bool)] = "encircled"
     return cat
 
 
@@ -50,7 +49,7 @@ def outcome_category(runs) -> np.ndarray:
 def fig_outcomes(runs, max_variants: int = 6, title: str | None = None):
     """Outcome maps per variant (one row each, at most ``max_variants``): target positions
     in x-y and x-z coloured by outcome class (``outcome_category``: status; for
-    successes collision and enclosure; caged where the table has that column), and
+    successes collision and enclosure; encircled), and
     histograms of the steps and of the final axis error (successes filled, failures
     outlined). All rows share the axis limits, bins and colours; the legend lists only
     the classes that occur.

@@ -9,8 +9,8 @@ from jaxcr.figures import draw
 
 @draw.default_style
 def fig_table3(summary, title: str | None = None):
-    """Table 3 as bars per variant: success rate, collision-free success rate, caged rate
-    (``results`` column ``caged``), mean axis error and mean steps over successful rounds,
+    """Table 3 as bars per variant: success rate, collision-free success rate, encircled
+    rate (``results`` column ``encircled``), mean axis error and mean steps over successful rounds,
     with their 95 % intervals (Wilson for rates, ``1.96 std / sqrt(n)`` for means), each
     value also marked by a tick (so a zero shows); the paper's values as red crosses
     where the summary has them.
@@ -29,8 +29,8 @@ def fig_table3(summary, title: str | None = None):
     panels = [
         ("success_rate", "success rate $\\xi_{sr}$ (eq. 37)", "rate", "paper_success_rate"),
         ("collision_free_rate", "collision-free success rate", "rate", None),
-        ("caged_rate", "caged rate (ours: wrapped > 180°, in plane, no collision)", "rate",
-         None),
+        ("encircled_rate", "encircled rate (ours: swept path clear, sideways escape blocked)",
+         "rate", None),
         ("axis_error", "mean axis error $\\bar\\xi_{err,ave}$ (eq. 38)", "mean",
          "paper_axis_error"),
         ("steps", "mean steps $\\bar\\xi_n$ (eq. 39)", "mean", "paper_steps"),
@@ -83,7 +83,7 @@ def fig_table3(summary, title: str | None = None):
         ax.set_title(label, fontsize=10)
         ax.set_xlabel({"success_rate": "fraction of rounds",
                        "collision_free_rate": "fraction of rounds",
-                       "caged_rate": "fraction of rounds",
+                       "encircled_rate": "fraction of rounds",
                        "axis_error": "axis error (dimensionless, eq. 36)",
                        "steps": "planning steps"}[key])
         ax.grid(axis="x", alpha=0.3)
