@@ -211,6 +211,13 @@ def segment_segment(p0, p1, q0, q1):
     s = jnp.where(t < 0, jnp.clip(-c / jnp.maximum(a, tiny), 0.0, 1.0),
                   jnp.where(t > 1, jnp.clip((b - c) / jnp.maximum(a, tiny), 0.0, 1.0), s))
     t = jnp.clip(t, 0.0, 1.0)
+    # a segment of zero length is a point: the other's closest point to it
+    point_q = e <= 1e-30
+    s = jnp.where(point_q, jnp.clip(-c / jnp.maximum(a, tiny), 0.0, 1.0), s)
+    t = jnp.where(point_q, 0.0, t)
+    point_p = a <= 1e-30
+    s = jnp.where(point_p, 0.0, s)
+    t = jnp.where(point_p, jnp.clip(f / jnp.maximum(e, tiny), 0.0, 1.0), t)
     s, t = jax.lax.stop_gradient(s), jax.lax.stop_gradient(t)
     gap = p0 + s[..., None] * d1 - (q0 + t[..., None] * d2)
     return jnp.sqrt(dot(gap, gap) + 1e-24), s, t
