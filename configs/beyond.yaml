@@ -10,6 +10,7 @@ scenario:
   kind: box
   r_tar: 0.12
   target_length: 0.5
+  invalid_starts: resample   # redraw targets that overlap the arm at C0 (valid starts)
   box: {x: [0.2, 0.4], y: [-0.2, 0.2], z: [0.3, 0.4]}
   axis_angle: [0.5235987755982988, 1.0471975511965976]   # [pi/6, pi/3]
 c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]      # spatial C0 (Section 4.2.2)

@@ -11,6 +11,7 @@ scenario:
   kind: box
   r_tar: 0.12
   target_length: 0.5
+  invalid_starts: resample   # redraw targets that overlap the arm at C0 (valid starts)
   box:
     x:
     - 0.2

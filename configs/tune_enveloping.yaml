@@ -4,7 +4,7 @@
 name: tune_enveloping
 precision: float64
 chunk_size: 250
-scenario: {kind: box, r_tar: 0.12}
+scenario: {kind: box, r_tar: 0.12, invalid_starts: resample}
 c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]
 preset: enveloping
 variants:

@@ -4,7 +4,7 @@
 
 Reads ``summary.csv`` of a sweep folder (variants named ``<reading>/with_posture`` and
 ``<reading>/without_posture``) and prints a markdown table: per reading, our success
-rate, collision-free rate, caged rate, mean axis error and mean steps for both methods, and the
+rate, collision-free rate, encircled rate, mean axis error and mean steps for both methods, and the
 match score to the paper's Table 3,
 
     score = sum over the two methods of |d success| / 0.05 + |d axis error| / 0.05
@@ -53,10 +53,10 @@ def table(summary: pd.DataFrame) -> pd.DataFrame:
         wo = g[g.method == "without_posture"].iloc[0]
         rows.append({
             "reading": reading,
-            "succ w": w.success_rate, "cf w": w.collision_free_rate, "caged w": w.caged_rate,
+            "succ w": w.success_rate, "cf w": w.collision_free_rate, "enc w": w.encircled_rate,
             "err w": w.axis_error, "steps w": w.steps,
             "succ w/o": wo.success_rate, "cf w/o": wo.collision_free_rate,
-            "caged w/o": wo.caged_rate, "err w/o": wo.axis_error, "steps w/o": wo.steps,
+            "enc w/o": wo.encircled_rate, "err w/o": wo.axis_error, "steps w/o": wo.steps,
             "score": score(w, wo),
         })
     return pd.DataFrame(rows).sort_values("score", kind="stable")
@@ -64,7 +64,7 @@ def table(summary: pd.DataFrame) -> pd.DataFrame:
 
 def markdown(df: pd.DataFrame) -> str:
     fmt = {"succ w": "{:.1%}", "cf w": "{:.1%}", "succ w/o": "{:.1%}", "cf w/o": "{:.1%}",
-           "caged w": "{:.1%}", "caged w/o": "{:.1%}",
+           "enc w": "{:.1%}", "enc w/o": "{:.1%}",
            "err w": "{:.3f}", "err w/o": "{:.3f}", "steps w": "{:.1f}", "steps w/o": "{:.1f}",
            "score": "{:.1f}"}
     head = "| " + " | ".join(df.columns) + " |"
@@ -72,7 +72,7 @@ def markdown(df: pd.DataFrame) -> str:
     paper = {"reading": "**paper (Table 3)**", "score": 0.0}
     for key, suffix in (("with_posture", "w"), ("without_posture", "w/o")):
         succ, err, steps = PAPER[key]
-        paper.update({f"succ {suffix}": succ, f"cf {suffix}": None, f"caged {suffix}": None,
+        paper.update({f"succ {suffix}": succ, f"cf {suffix}": None, f"enc {suffix}": None,
                       f"err {suffix}": err, f"steps {suffix}": steps})
     for r in [paper, *df.to_dict("records")]:
         cells = [str(r[c]) if c == "reading" else

@@ -25,7 +25,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
     a = ap.parse_args()
-    print("| tune | variant | params | success | axis error | steps | collision-free | caged "
+    print("| tune | variant | params | success | axis error | steps | collision-free | encircled "
           "| paper (success / axis error / steps) | distance to the paper |")
     print("|" + "---|" * 10)
     tuned_values = []
@@ -42,7 +42,7 @@ def main() -> None:
                         if have else "–")
                 print(f"| {folder.name} | {r.variant} | {label} | {100 * r.success_rate:.1f} % | "
                       f"{r.axis_error:.4f} | {r.steps:.1f} | {100 * r.collision_free_rate:.1f} % | "
-                      f"{100 * r.caged_rate:.1f} % | {ptxt} | {dist:.2f} |")
+                      f"{100 * r.encircled_rate:.1f} % | {ptxt} | {dist:.2f} |")
         data = yaml.safe_load((folder / tn.TUNED).read_text())
         for v in data["variants"]:
             vals = ", ".join(f"{k} {x:.4g}" for k, x in v["params"].items())

@@ -21,7 +21,7 @@ def test_sweep_score_is_zero_at_the_paper_and_ranks_by_distance():
     for reading, shift in (("exact", 0.0), ("off", 0.1)):
         for method, (sr, err, steps) in st.PAPER.items():
             rows.append(dict(variant=f"{reading}/{method}", success_rate=sr - shift,
-                             collision_free_rate=0.0, caged_rate=0.0, axis_error=err + shift,
+                             collision_free_rate=0.0, encircled_rate=0.0, axis_error=err + shift,
                              steps=steps))
     df = st.table(pd.DataFrame(rows))
     assert list(df.reading) == ["exact", "off"]

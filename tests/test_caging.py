@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from jaxcr import caging, config as cfg, engine, fields, kinematics, metrics, planner
-from jaxcr import scenarios, stepping, target as tg
+from jaxcr import contact, caging, config as cfg, engine, fields, kinematics, metrics, planner
+from jaxcr import runner, scenarios, stepping, target as tg
 from jaxcr.params import Options, Params
 from jaxcr.presets import preset
 from jaxcr.robot import Robot
@@ -82,9 +82,9 @@ def test_caging_objective_gradient_equals_finite_differences():
     np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-4 * np.abs(fd).max())
 
 
-def test_caging_residuals_vanish_on_a_caged_configuration():
+def test_caging_residuals_vanish_on_an_encircling_configuration():
     """The hand-built wrap of tests/test_metrics.py (grasping segments a regular polygon
-    around the target, P_A on it): caged, and every hinge residual of the caging
+    around the target, P_A on it): encircled, and every hinge residual of the caging
     objective but the anchor's is zero there (the delivery segment is straight up, so P_A
     sits off the wrap circle and only the anchor term asks to move it)."""
     bend, r_tar = 0.6, 0.12
@@ -94,37 +94,42 @@ def test_caging_residuals_vanish_on_a_caged_configuration():
     opts = Options(**preset("enveloping")["options"]).replace(n_grasp=3)
     pars = Params(**preset("enveloping")["params"]).replace(clr_goal=0.0, env_goal=3.5)
     kin = kinematics.forward(ROBOT, q)
-    assert bool(metrics.configuration_caged(metrics.cage_terms(ROBOT, kin, t, opts), r_tar, 0.05))
+    assert bool(metrics.encircled(metrics.clearance(ROBOT, kin, t),
+                                  contact.self_clearance(ROBOT, kin),
+                                  metrics.sideways(ROBOT, kin, t, 3).blocked))
     assert float(metrics.axis_error(ROBOT, kin, t, 3)) < 1e-9
     r = np.asarray(caging.residuals(ROBOT, q, t, pars, opts))
     np.testing.assert_array_equal(r[:4], 0.0)
     np.testing.assert_array_equal(r[6:], 0.0)
 
 
-def test_backtracking_never_enters_the_expanded_target():
+def test_backtracking_never_enters_the_target_on_the_swept_path():
     """A hand-built case: a target just beside the arm and a step straight into it. The
-    capped step collides; backtracking halves it until no key point is inside, and a step
-    that would go deeper from inside is refused (the lane stalls)."""
+    capped step collides; backtracking halves it until the whole path to it is certified
+    clear (and a dense check of that path agrees), and a step that would go deeper from
+    inside is refused (the lane stalls)."""
     t = target(centre=(0.22, 0.0, 0.35), axis=(0.0, 1.0, 0.0), r=0.05)
     q = jnp.zeros(8)
     kin = kinematics.forward(ROBOT, q)
-    c = metrics.clearance(ROBOT, kin, t)
-    assert c > 0
+    links = contact.link_clearances(ROBOT, kin, t)
+    assert metrics.clearance(ROBOT, kin, t) > 0
     towards = jnp.array([0.0, 0.4, 0.0, 0.4, 0.0, 0.4, 0.0, 0.0])  # bends towards +x
     c_full = metrics.clearance(ROBOT, kinematics.forward(ROBOT, q + towards), t)
     assert c_full < 0  # the plain step would collide
-    move = stepping.backtrack(ROBOT, q, towards, c, t, 6, lambda x: x)
-    c_new = metrics.clearance(ROBOT, kinematics.forward(ROBOT, move.q), t)
-    assert c_new >= 0 and 0 < int(move.halvings) <= 6 and not bool(move.stalled)
+    move = stepping.backtrack(ROBOT, q, kin, towards, links, t, 8, lambda x: x)
+    assert 0 < int(move.halvings) <= 8 and not bool(move.stalled) and float(move.swept) >= 0
     np.testing.assert_allclose(move.q, q + towards / 2 ** int(move.halvings))
+    path = q + jnp.linspace(0, 1, 41)[:, None] * (move.q - q)[None, :]
+    assert float(jnp.min(metrics.clearance(ROBOT, kinematics.forward(ROBOT, path), t))) >= \
+        float(move.swept)
     # from inside, a step that only goes deeper is refused: minus the escape direction
     inside = q + towards
     kin_in = kinematics.forward(ROBOT, inside)
-    c_in = metrics.clearance(ROBOT, kin_in, t)
+    links_in = contact.link_clearances(ROBOT, kin_in, t)
     _, escape = stepping.slide(ROBOT, inside, kin_in, jnp.zeros(8), t,
                                Params(max_joint_step=0.01))
     assert np.isfinite(np.asarray(escape)).all()
-    stay = stepping.backtrack(ROBOT, inside, -escape, c_in, t, 3, lambda x: x)
+    stay = stepping.backtrack(ROBOT, inside, kin_in, -escape, links_in, t, 3, lambda x: x)
     assert bool(stay.stalled)
     np.testing.assert_array_equal(stay.q, inside)
 
@@ -134,7 +139,7 @@ def test_slide_removes_only_the_component_into_the_target():
     q = jnp.array([0.0, 0.25, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
     kin = kinematics.forward(ROBOT, q)
     pars = Params(slide_margin=0.05, max_joint_step=0.03)
-    d, n = tg.cylinder_distance(t, kin.key_points, ROBOT.r_cr)
+    d, n = contact.point_clearance(ROBOT, t, kin.key_points)
     assert float(d.min()) < 0.05  # some key points are near
     w = jax.nn.relu(0.05 - d) / 0.05
     g = kinematics.key_point_jacobian_transpose(ROBOT, q, w[:, None] * n, kin)
@@ -151,7 +156,7 @@ def enveloping_runs():
     """The enveloping preset on 24 Table 3 targets (both variants, one batched call)."""
     res = cfg.load("configs/table3_enveloping.yaml", ["rounds=24", "chunk_size=24", "seed=7"])
     v = res.variants[0]
-    ts = scenarios.box_targets(7, np.arange(24))
+    ts = runner.round_targets(res, np.arange(24))  # valid starts (resampled)
     n = 24
     params = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,)), v.params)
     out = engine.run(planner.make(v.robot, v.options), jnp.broadcast_to(C0, (n, 8)),
@@ -159,18 +164,17 @@ def enveloping_runs():
     return ts, v, jax.tree.map(np.asarray, out)
 
 
-def test_enveloping_preset_caps_every_step_and_stops_only_when_caged(enveloping_runs):
+def test_enveloping_preset_caps_every_step_and_stops_only_when_encircled(enveloping_runs):
     ts, v, out = enveloping_runs
     assert out.max_dq.max() <= 0.03 + 1e-12
     done = out.status == planner.SUCCESS
     assert done.mean() >= 0.75
-    # the stop test is the cage: every success ends wrapped, in plane and clear
-    assert (out.enveloping_angle[done] > np.pi).all()
-    assert (np.abs(out.plane_offset[done]) <= 0.05).all()
-    # a plan whose start is clear of the target never enters it (slide + backtrack)
-    clear = out.start_clearance >= 0
-    assert clear.any() and (out.min_clearance[clear] >= 0).all()
-    assert (out.exit_clearance[done] >= 0).all()
+    # the stop test is the outcome: every success ends with the sideways escape blocked
+    assert out.blocked[done].all() and (out.opening[done] < 2 * 0.12).all()
+    # every start is valid (resampled), and no plan touches the target on its swept path
+    assert (out.start_clearance >= 0).all()
+    assert (out.swept_clearance >= 0).all() and (out.self_clearance >= 0).all()
+    assert out.encircled[done].all()
 
 
 def test_paper_presets_compile_the_paper_program():

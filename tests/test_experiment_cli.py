@@ -443,8 +443,11 @@ def test_smoke_run_writes_every_file(bg):
     assert (runs["success"] == (runs["status"] == "success")).all()
     assert (runs["collision_free"] == (runs["success"] & ~runs["collided"])).all()
     assert (runs["enclosed"] == (runs["enveloping_angle"] > math.pi)).all()
-    assert (runs["caged"] == (runs["collision_free"] & runs["enclosed"]
-                              & (runs["plane_offset"].abs() <= 0.05))).all()
+    assert (runs["collided"] == ((runs["swept_clearance"] < 0)
+                                 | (runs["self_clearance"] < 0))).all()
+    assert (runs["encircled"] == (~runs["collided"] & runs["blocked"])).all()
+    assert (runs["swept_clearance"] <= runs["min_clearance"] + 1e-12).all()
+    assert (runs["target_length"] == 0.5).all() and (runs["rejected_draws"] == 0).all()
     assert (runs["r_tar"] == 0.12).all() and (runs["steps"] <= 150).all()
 
     meta = results.read_metadata(out / "runs.parquet")

@@ -241,9 +241,6 @@ def test_outcomes_figure(runs):
     present = [k for k in figures.outcome_classes(runs) if (cats == k).any()]
     assert {"non-finite", "step limit"} <= set(present)
     assert any(k.startswith("success, collided") for k in present)
-    # caged is a class exactly when the table has that column
-    assert ("caged" in figures.outcome_classes(runs)) == ("caged" in runs)
-    assert "caged" not in figures.outcome_classes(runs.drop(columns="caged", errors="ignore"))
     # the legend lists exactly the classes drawn (and the histogram kinds that occur)
     assert _legend_labels(fig) == present + ["histogram: successes", "histogram: failures"]
     assert len(_scatter_colours(fig)) == len(present)
@@ -251,20 +248,21 @@ def test_outcomes_figure(runs):
 
 def test_outcome_map_tells_apart_what_differs(runs):
     """Table 3 under paper_best: every round a collided success, some enclosed. The map
-    still shows two classes; a ``caged`` column, where a run has one, adds a class."""
-    table3 = runs.drop(columns="caged", errors="ignore").assign(
-        success=True, status="success", collided=True, collision_free=False)
+    still shows two classes; encircled rounds add a class."""
+    table3 = runs.assign(success=True, status="success", collided=True, collision_free=False,
+                         encircled=False)
     table3["enclosed"] = np.arange(len(table3)) % 3 == 0
     fig = figures.fig_outcomes(table3)
     assert _legend_labels(fig) == ["success, collided", "success, collided, enclosed",
                                    "histogram: successes"]
     assert len(_scatter_colours(fig)) == 2
-    caged = table3.assign(collided=False, collision_free=True,
-                          caged=np.arange(len(table3)) % 2 == 0)
-    cats = figures.outcome_category(caged)
-    assert set(cats) == {"caged", "success, collision-free", "success, collision-free, enclosed"}
-    assert (cats[caged["caged"].to_numpy()] == "caged").all()
-    assert "caged" in _legend_labels(figures.fig_outcomes(caged))
+    enc = table3.assign(collided=False, collision_free=True,
+                        encircled=np.arange(len(table3)) % 2 == 0)
+    cats = figures.outcome_category(enc)
+    assert set(cats) == {"encircled", "success, collision-free",
+                         "success, collision-free, enclosed"}
+    assert (cats[enc["encircled"].to_numpy()] == "encircled").all()
+    assert "encircled" in _legend_labels(figures.fig_outcomes(enc))
 
 
 def test_save_is_deterministic(res, tmp_path):

@@ -48,11 +48,10 @@ def test_centered_ranks_are_monotone_and_centred():
 def test_objectives_by_hand():
     ok = np.array([[[True, True, False, True]]])  # (M=1, V=1, R=4)
     m = objectives.population_metrics(
-        ok, np.array([[[False, True, False, False]]]), np.full((1, 1, 4), 4.0),
-        np.array([[[0.0, 0.0, 0.0, 0.2]]]), np.array([[[0.1, 0.2, 9.0, 0.3]]]),
-        np.array([[[10, 20, 500, 30]]]), np.zeros((1, 1, 4)), 0.05)
+        ok, np.array([[[False, True, False, False]]]), np.array([[[True, False, False, False]]]),
+        np.array([[[0.1, 0.2, 9.0, 0.3]]]), np.array([[[10, 20, 500, 30]]]), np.zeros((1, 1, 4)))
     assert m.success_rate[0, 0] == 0.75 and m.collision_free_rate[0, 0] == 0.5
-    assert m.caged_rate[0, 0] == 0.25  # round 0 only (round 3 is off-plane)
+    assert m.encircled_rate[0, 0] == 0.25  # the planner's outcome, counted as it is
     np.testing.assert_allclose([m.axis_error[0, 0], m.steps[0, 0]], [0.2, 20.0])
     d = objectives.paper_distance(m, np.array([[0.70, 0.25, 25.0]]))
     np.testing.assert_allclose(d, [0.05 / 0.05 + 0.05 / 0.05 + 5 / 20])
@@ -129,7 +128,7 @@ def test_tune_writes_every_output(smoke):
         assert (out / name).is_file(), name
     assert list(hist["iteration"]) == [0, 1]
     assert set(tune.HISTORY_COLUMNS) <= set(hist.columns)
-    assert {"value/k_rot", "caged_rate/with_posture", "steps/without_posture"} <= set(hist.columns)
+    assert {"value/k_rot", "encircled_rate/with_posture", "steps/without_posture"} <= set(hist.columns)
     assert pd.read_parquet(out / tune.HISTORY).equals(hist)
     start = results.load(out / "evaluation" / "start")
     assert start.config.seed == 1 and start.config.rounds == 8
