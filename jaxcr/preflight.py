@@ -1,29 +1,66 @@
 """Checks of a resolved run before it starts: the first step it would take and what it
-would cost. Both refuse with a ``ConfigError`` naming the field to change.
+would cost. Each refuses with a ``ConfigError`` naming the field to change.
 
-* ``check_first_step``: the step length ``dt`` of eq. (35) is refused when, for some
-  variant, the *first* update from C0 towards a target that stands for the scenario
-  (``scenarios.probe_targets``) would move a joint by more than the whole joint range
-  ``2 q_max``: ``min(dt max_j |dQ_j(C0)|, max_joint_step) > 2 q_max`` with ``dQ`` of
-  eq. (34). Such a step does not integrate eq. (35); it throws the arm from limit to
-  limit (docs/MODEL.md, "Step length").
+* ``check_first_step``: the first planning period of every variant, from its C0 towards
+  targets that stand for the scenario (``scenarios.probe_targets``), is run through the
+  planner's own physics (``planner.physics``, the planner that will run: the paper's
+  fields of eq. 34 *plus* the caging objective's increment ``caging.joint_increment``
+  where ``options.objective`` is not ``none``, with ``fields.planning_target`` and
+  ``caging.relaxed(params, 0)`` as the planner applies them). Two refusals:
+
+  - the step length ``dt`` of eq. (35) is refused when, for some probe, the first
+    update would move a joint by more than the whole joint range ``2 q_max``::
+
+        min(dt max_j |dQ_j(C0)|, max_joint_step) > 2 q_max
+
+    with ``dQ`` the planner's whole increment *before* the step control: ``dt dQ`` is
+    the move ``planner.physics`` makes with ``step_control="cap"``,
+    ``joint_limits="none"`` and no cap (``first_updates``), so neither the cap, nor
+    ``slide``/``backtrack``, nor the joint-limit clip hides it (``physics`` does not
+    return its increment; this reads it off ``physics`` itself rather than a copy of
+    its arithmetic). Such a step does not integrate eq. (35); it throws the arm from
+    limit to limit (docs/MODEL.md, "Step length"). ``max_joint_step`` enters as before: a cap at or below ``2 q_max`` keeps
+    every first step within the range, whatever ``dt``.
+  - a planner whose first step is non-finite at *every* probe (``planner.physics(...).q``
+    or the observed gap not finite: each lane would stop at step 0 with status
+    ``non_finite``) is refused, naming the field most likely responsible: ``dt`` when it
+    is not finite in the run's precision, else the largest gain that enters ``dQ`` when
+    ``dQ`` itself (the update at ``dt = 1``) is not finite, else ``dt`` when ``dt dQ``
+    overflows, else ``options.step_control`` (or ``c0``, whose observation is then
+    non-finite). A step that is non-finite for only some probes is the planner's
+    verdict on those targets and is not refused.
+
+  The actual first move ``max_j |q1_j - q0_j|`` (``q1 = planner.physics(...).q``: caps,
+  step control and joint limits applied) is reported beside the update
+  (``FirstStep``; ``check`` puts them in ``Estimate.first_steps``), for information.
+  Each of the two functions (the update, the first period) compiles once per
+  (robot, options) for ``PROBE_LANES`` lanes; the rule is checked for every variant
+  before any first period runs.
+
+  With ``objective="lm"`` (the ``enveloping`` preset) the caging increment is the
+  damped Gauss-Newton step divided by ``dt``, so its first update ``dt dQ`` does not
+  grow with ``dt`` (the paper's fields are off there): a huge ``dt`` is refused only
+  through the paper's fields or ``objective="hinge"``. The plain gradient steps from
+  ``gd_step`` on, which do scale with ``dt``, are not the first step and are not checked.
 * ``check_budget``: the memory a run needs is estimated from its rows (``estimate``);
   above ``limits.memory_gib`` it is refused, saying the estimate and the field to raise.
 
 The command-line tool and ``jaxcr.run`` call ``check`` after ``config.resolve`` and
-before anything is written.
+before anything is written; ``jaxcr.plan`` applies the first-step rule to its own lanes
+(``first_step_sizes``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import NamedTuple
+from typing import Mapping, NamedTuple, Optional
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import fields, results, scenarios
+from jaxcr import planner, results, scenarios
 from jaxcr.config import ConfigError, Resolved
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -47,12 +84,15 @@ class Estimate(NamedTuple):
       memory_bytes: peak memory estimate (bytes): the join of the parts plus one part's lanes.
       max_plan_steps: an upper bound on the planning steps (every plan to ``max_steps``).
       seconds: ``max_plan_steps / REFERENCE_RATE``: an upper bound at the reference rate.
+      first_steps: per variant name, its first planning period (``FirstStep``), for
+        information; set by ``check`` (``None`` from ``estimate``).
     """
 
     rows: int
     memory_bytes: int
     max_plan_steps: int
     seconds: float
+    first_steps: Optional[Mapping[str, "FirstStep"]] = None
 
     def describe(self) -> str:
         """``"2000 rows, about 2.3 MB of memory, at most ~10 s of planning"``."""
@@ -100,85 +140,269 @@ def check_budget(resolved: Resolved) -> Estimate:
     return est
 
 
-#: Lanes per call of the first-step function: one compiled shape serves every check.
+#: Lanes per call of the first-step functions: one compiled shape serves every check.
 PROBE_LANES = 32
+
+#: The gains that enter ``dQ``: the paper's fields, then (``options.objective`` not
+#: ``none``) the caging objective's, then (``options.caging_fields="on"``) the caging fields'.
+_PAPER_GAINS = ("k_rot", "k_attp", "k_atto", "k_rep")
+_OBJECTIVE_GAINS = ("k_cgap", "k_cenv", "k_cerr", "k_coff", "k_cclr", "k_canchor")
+_FIELD_GAINS = ("k_wrap", "k_wrap_axial", "k_offset", "k_gap", "k_anchor")
+
+
+class FirstStep(NamedTuple):
+    """One variant's first planning period from its C0, over the probe targets.
+
+    Attributes:
+      update: the largest unconstrained first update ``dt max_j |dQ_j(C0)|`` (rad,
+        ``first_updates``: before the cap, the step control and the joint limits) over
+        the probes whose update has no NaN (``inf``: it overflowed; ``nan``: none).
+      step: the largest ``min(update, max_joint_step)`` (rad, ``first_step_sizes``):
+        what the rule compares with ``2 q_max``.
+      move: the largest actual first move ``max_j |q1_j - q0_j|`` (rad) with
+        ``q1 = planner.physics(...).q`` over the probes whose first step is finite
+        (``nan``: none).
+      finite: probes whose first step is finite (``first_moves``).
+      probes: probe targets (``scenarios.probe_targets``).
+    """
+
+    update: float
+    step: float
+    move: float
+    finite: int
+    probes: int
+
+    def describe(self) -> str:
+        """``"first update 0.584 rad (capped 0.03), moved 0.03 rad; finite at 27/27 probes"``."""
+        return (f"first update {self.update:.3g} rad (capped {self.step:.3g}), moved "
+                f"{self.move:.3g} rad; finite at {self.finite}/{self.probes} probes")
+
+
+def _batched(func, q0: np.ndarray, targets, pars: Params):
+    """``func`` over the lanes in calls of ``PROBE_LANES`` lanes (the last one padded
+    with lane 0); the outputs' leaves cut back to the ``B`` lanes."""
+    n = q0.shape[0]
+    idx = np.concatenate([np.arange(n), np.zeros(-n % PROBE_LANES, np.int64)])
+    outs = [func(*(jax.tree.map(lambda a: a[idx[i:i + PROBE_LANES]], x)
+                   for x in (q0, targets, pars)))
+            for i in range(0, len(idx), PROBE_LANES)]
+    return jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs])[:n], *outs)
+
+
+def _lanes(params: Params, q0, targets, dtype):
+    """Host arrays: ``q0 (B, 2S)``, ``targets`` with ``(B, ...)`` leaves, ``params``
+    with ``(B,)`` leaves."""
+    q0 = np.asarray(q0, dtype)
+    host_t = jax.tree.map(lambda a: np.asarray(a, dtype), targets)
+    return q0, host_t, params.broadcast(q0.shape[0], dtype)
 
 
 @functools.lru_cache(maxsize=None)
-def _first_increment(robot: Robot, options: Options):
-    """jit(vmap) of ``dQ`` of eq. (34) at ``q`` for lanes of (q, target, params)."""
+def _update_function(robot: Robot, raw: Options):
+    """jit(vmap) of the first update ``dt dQ(q)`` for lanes of (q, target, params):
+    ``planner.physics``'s move with ``raw`` (``step_control="cap"``,
+    ``joint_limits="none"``) and no cap, i.e. ``q + dt dQ - q``."""
     def one(q, target, params):
-        dq, _ = fields.joint_increment(robot, q, fields.planning_target(target, options),
-                                       params, options)
-        return dq
+        free = params.replace(max_joint_step=jnp.full_like(params.dt, jnp.inf))
+        return planner.physics(robot, q, target, free, raw, 0).q - q
     return jax.jit(jax.vmap(one))
 
 
-def first_step_sizes(robot: Robot, options: Options, params: Params, q0: np.ndarray,
-                     targets, dtype=np.float64) -> np.ndarray:
-    """``(B,)`` the first update's size ``min(dt max_j |dQ_j(q0)|, max_joint_step)`` (rad)
-    per lane (eq. 34-35), computed in batches of ``PROBE_LANES``.
+@functools.lru_cache(maxsize=None)
+def _period_function(robot: Robot, options: Options):
+    """jit(vmap) of the first period ``planner.physics(robot, q, target, params, options,
+    0)``: ``(max_j |q1_j - q_j|, finite)`` per lane, finite as the planner tests it
+    (``q1`` and the observed gap)."""
+    def one(q, target, params):
+        tr = planner.physics(robot, q, target, params, options, 0)
+        finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(tr.observation.gap)
+        return jnp.max(jnp.abs(tr.q - q)), finite
+    return jax.jit(jax.vmap(one))
+
+
+def first_updates(robot: Robot, options: Options, params: Params, q0: np.ndarray,
+                  targets, dtype=np.float64) -> np.ndarray:
+    """``(B, 2S)`` the first update ``dt dQ(q0)`` (rad) per lane, ``dQ`` the planner's whole
+    increment (eq. 34 plus ``caging.joint_increment`` where ``options.objective`` is not
+    ``none``): the move of ``planner.physics`` at step 0 with ``step_control="cap"``,
+    ``joint_limits="none"`` and ``max_joint_step = inf``, i.e. before the cap, the step
+    control and the joint limits.
 
     Args:
       q0: ``(B, 2S)`` start configurations. targets: ``Target`` with leaves ``(B, ...)``.
       params: ``Params`` with scalar or ``(B,)`` leaves.
     """
-    q0 = np.asarray(q0, dtype)
-    n = q0.shape[0]
-    pars = params.broadcast(n, dtype)
-    host_t = jax.tree.map(lambda a: np.asarray(a, dtype), targets)
-    pad = -n % PROBE_LANES
-    idx = np.concatenate([np.arange(n), np.zeros(pad, np.int64)])
-    # max_steps does not enter eq. (34): one compiled function for every step limit
-    func = _first_increment(robot, dataclasses.replace(options, max_steps=1))
-    dq = np.concatenate([
-        np.asarray(func(*(jax.tree.map(lambda a: a[idx[i:i + PROBE_LANES]], x)
-                          for x in (q0, host_t, pars))))
-        for i in range(0, len(idx), PROBE_LANES)])[:n]
-    size = np.abs(dq).max(axis=1)
-    size = np.where(np.isfinite(size), size, 0.0)  # a non-finite update: the planner's verdict
-    return np.minimum(np.asarray(pars.dt, np.float64) * size,
-                      np.asarray(pars.max_joint_step, np.float64))
+    q0, host_t, pars = _lanes(params, q0, targets, dtype)
+    # dQ does not depend on the step control, the joint limits or max_steps: one
+    # compiled function for every variant that differs only in those
+    raw = dataclasses.replace(options, step_control="cap", joint_limits="none", max_steps=1)
+    return _batched(_update_function(robot, raw), q0, host_t, pars)
+
+
+def first_moves(robot: Robot, options: Options, params: Params, q0: np.ndarray,
+                targets, dtype=np.float64) -> tuple[np.ndarray, np.ndarray]:
+    """``(B,)`` the actual first move ``max_j |q1_j - q0_j|`` (rad) with
+    ``q1 = planner.physics(robot, q0, target, params, options, 0).q`` (cap, step control
+    and joint limits applied), and ``(B,)`` whether that first step is finite (``q1``
+    and the observed gap: what the planner tests before it stops a lane as
+    ``non_finite``). Arguments as ``first_updates``."""
+    q0, host_t, pars = _lanes(params, q0, targets, dtype)
+    func = _period_function(robot, dataclasses.replace(options, max_steps=1))
+    move, finite = _batched(func, q0, host_t, pars)
+    return move.astype(np.float64), finite.astype(bool)
+
+
+def _update_sizes(update: np.ndarray) -> np.ndarray:
+    """``(B,)`` ``max_j |update_j|`` per lane; 0 for a lane with a NaN (the planner's
+    verdict: it stops that lane as ``non_finite``); ``inf`` stays (an overflowed update
+    is larger than any joint range)."""
+    size = np.abs(np.asarray(update, np.float64)).max(axis=1)
+    return np.where(np.isnan(size), 0.0, size)
+
+
+def first_step_sizes(robot: Robot, options: Options, params: Params, q0: np.ndarray,
+                     targets, dtype=np.float64) -> np.ndarray:
+    """``(B,)`` the first update's size ``min(dt max_j |dQ_j(q0)|, max_joint_step)`` (rad)
+    per lane (``first_updates``: the planner's whole increment before the step control),
+    computed in batches of ``PROBE_LANES``; a lane whose update has a NaN counts 0.
+
+    Args:
+      q0: ``(B, 2S)`` start configurations. targets: ``Target`` with leaves ``(B, ...)``.
+      params: ``Params`` with scalar or ``(B,)`` leaves.
+    """
+    update = first_updates(robot, options, params, q0, targets, dtype)
+    cap = np.asarray(params.broadcast(update.shape[0], dtype).max_joint_step, np.float64)
+    return np.minimum(_update_sizes(update), cap)
+
+
+def _probes(resolved: Resolved):
+    """The probe targets of ``resolved``'s scenario and their number."""
+    probes = scenarios.probe_targets(resolved.config.scenario, resolved.robot, resolved.dtype)
+    return probes, int(np.asarray(probes.radius).shape[0])
+
+
+def _starts(v, n: int, dtype) -> np.ndarray:
+    return np.tile(np.asarray(v.c0, dtype), (n, 1))
+
+
+def _variant_updates(resolved: Resolved) -> list[np.ndarray]:
+    """Per variant, ``first_updates`` from its C0 over the probe targets."""
+    dtype = resolved.dtype
+    probes, n = _probes(resolved)
+    return [first_updates(v.robot, v.options, v.params, _starts(v, n, dtype), probes, dtype)
+            for v in resolved.variants]
+
+
+def _summary(v, update: np.ndarray, move: np.ndarray, finite: np.ndarray) -> FirstStep:
+    size = np.abs(np.asarray(update, np.float64)).max(axis=1)
+    ok = ~np.isnan(size)
+    step = np.minimum(_update_sizes(update), float(v.params.max_joint_step))
+    return FirstStep(update=float(size[ok].max()) if ok.any() else float("nan"),
+                     step=float(step.max()),
+                     move=float(move[finite].max()) if finite.any() else float("nan"),
+                     finite=int(finite.sum()), probes=int(len(finite)))
 
 
 def first_steps(resolved: Resolved) -> dict[str, float]:
-    """Per variant: the largest first update (``first_step_sizes``, rad) from its C0 over
-    ``scenarios.probe_targets``."""
+    """Per variant: the largest first update ``min(dt max|dQ|, max_joint_step)`` (rad,
+    ``first_step_sizes``) from its C0 over ``scenarios.probe_targets`` (the rule's
+    quantity; ``first_step_report`` adds the actual move)."""
+    return {v.name: float(np.minimum(_update_sizes(u), float(v.params.max_joint_step)).max())
+            for v, u in zip(resolved.variants, _variant_updates(resolved))}
+
+
+def first_step_report(resolved: Resolved) -> dict[str, FirstStep]:
+    """Per variant: its first planning period (``FirstStep``: the unconstrained update,
+    the rule's step, the actual move through ``planner.physics``), checking nothing."""
+    return _report(resolved, _variant_updates(resolved), strict=False)
+
+
+def _report(resolved: Resolved, updates: list[np.ndarray], strict: bool) -> dict[str, FirstStep]:
     dtype = resolved.dtype
-    probes = scenarios.probe_targets(resolved.config.scenario, resolved.robot, dtype)
-    n = int(np.asarray(probes.radius).shape[0])
-    return {v.name: float(first_step_sizes(v.robot, v.options, v.params,
-                                           np.tile(np.asarray(v.c0, dtype), (n, 1)),
-                                           probes, dtype).max())
-            for v in resolved.variants}
+    probes, n = _probes(resolved)
+    out = {}
+    for i, (v, update) in enumerate(zip(resolved.variants, updates)):
+        move, finite = first_moves(v.robot, v.options, v.params, _starts(v, n, dtype),
+                                   probes, dtype)
+        if strict and not finite.any():
+            raise _non_finite(resolved, i, update, dtype)
+        out[v.name] = _summary(v, update, move, finite)
+    return out
+
+
+def _field(resolved: Resolved, index: int, section: str, name: str) -> str:
+    """The config field that set variant ``index``'s ``section.name`` (``params.dt``,
+    ``options.step_control``): the variant's own when it sets it, else the top level."""
+    if getattr(getattr(resolved.config.variants[index], section), name) is not None:
+        return f"variants.{index}.{section}.{name}"
+    return f"{section}.{name}"
 
 
 def _dt_field(resolved: Resolved, index: int) -> str:
     """The config field that set variant ``index``'s dt."""
-    if resolved.config.variants[index].params.dt is not None:
-        return f"variants.{index}.params.dt"
-    return "params.dt"
+    return _field(resolved, index, "params", "dt")
 
 
-def check_first_step(resolved: Resolved) -> dict[str, float]:
-    """``first_steps``, or a ``ConfigError`` naming the ``dt`` of the first variant whose
-    first update would exceed the joint range ``2 q_max``."""
-    steps = first_steps(resolved)
-    for i, v in enumerate(resolved.variants):
+def _non_finite(resolved: Resolved, index: int, update: np.ndarray, dtype) -> ConfigError:
+    """The ``ConfigError`` for variant ``index`` whose first step is non-finite at every
+    probe, naming the field most likely responsible (module docstring)."""
+    v = resolved.variants[index]
+    p, o = v.params, v.options
+    where = (f"variant {v.name!r}: the planner's first step from C0 is non-finite at all "
+             f"{len(update)} probe targets")
+    expected = "expected a first step that is finite at some probe target"
+    if not np.isfinite(np.asarray(p.dt, dtype)):
+        return ConfigError(_dt_field(resolved, index),
+                           f"{expected} ({where}: dt is not finite in {np.dtype(dtype).name}); "
+                           f"lower dt, got {p.dt:g}")
+    # the increment itself, apart from dt: the update at dt = 1 (the Gauss-Newton step of
+    # objective lm is divided by dt, so its share of dt dQ is the same at any dt)
+    unit = first_updates(v.robot, o, p.replace(dt=1.0), _starts(v, len(update), dtype),
+                         _probes(resolved)[0], dtype)
+    if not np.isfinite(unit).all():
+        gains = (_PAPER_GAINS + (_OBJECTIVE_GAINS if o.objective != "none" else ())
+                 + (_FIELD_GAINS if o.caging_fields == "on" else ()))
+        gain = max(gains, key=lambda g: float(getattr(p, g)))
+        return ConfigError(_field(resolved, index, "params", gain),
+                           f"{expected} ({where}: its increment dQ is not finite and {gain} "
+                           f"is the largest gain in it); lower {gain}, got {getattr(p, gain):g}")
+    if not np.isfinite(update).all():
+        return ConfigError(_dt_field(resolved, index),
+                           f"{expected} ({where}: dt dQ overflows, max_joint_step = "
+                           f"{p.max_joint_step:g}); lower dt, got {p.dt:g}")
+    size = float(_update_sizes(update).max())
+    if o.step_control != "cap":
+        return ConfigError(_field(resolved, index, "options", "step_control"),
+                           f"{expected} ({where}, though its update dt dQ is finite, at "
+                           f"most {size:.3g} rad: the step control makes it non-finite); "
+                           f"try another step_control, got {o.step_control!r}")
+    c0 = "c0" if resolved.config.variants[index].c0 is None else f"variants.{index}.c0"
+    return ConfigError(c0, f"{expected} ({where}, though its update dt dQ is finite, at most "
+                           f"{size:.3g} rad: what it observes at C0 is not); got "
+                           f"{list(v.c0)}")
+
+
+def check_first_step(resolved: Resolved) -> dict[str, FirstStep]:
+    """``first_step_report``, or a ``ConfigError``: naming the ``dt`` of the first variant
+    whose first update would exceed the joint range ``2 q_max`` (every variant's update
+    is checked before any first period is run), or the field most likely responsible
+    for a variant whose first step is non-finite at every probe target."""
+    updates = _variant_updates(resolved)
+    for i, (v, update) in enumerate(zip(resolved.variants, updates)):
         span = 2 * float(v.robot.q_max)
-        if steps[v.name] > span:
+        step = float(np.minimum(_update_sizes(update), float(v.params.max_joint_step)).max())
+        if step > span:
             raise ConfigError(
                 _dt_field(resolved, i),
                 f"expected a step whose first update moves no joint by more than the joint "
                 f"range 2 q_max = {span:.4g} rad (variant {v.name!r}: max|dt dQ(C0)| = "
-                f"{steps[v.name]:.3g} rad); lower dt or set params.max_joint_step, "
-                f"got {v.params.dt:g}")
-    return steps
+                f"{step:.3g} rad, dQ the planner's increment); lower dt or set "
+                f"params.max_joint_step, got {v.params.dt:g}")
+    return _report(resolved, updates, strict=True)
 
 
 def check(resolved: Resolved) -> Estimate:
-    """``check_budget`` then ``check_first_step``; returns the estimate."""
+    """``check_budget`` then ``check_first_step``; returns the estimate with
+    ``first_steps`` set."""
     est = check_budget(resolved)
-    check_first_step(resolved)
-    return est
-
+    return est._replace(first_steps=check_first_step(resolved))
