@@ -1,22 +1,31 @@
-"""The caging ceiling of a Table 3 target set, and the planner's caged rate against it.
+"""The encirclement ceiling of a Table 3 target set, and a planner's encircled rate against it.
 
-    python experiments/ceiling.py --seed 0 --planner results/table3_enveloping
-    python experiments/ceiling.py --seed 0 --r-tar 0.16 --n 1000
+    python experiments/ceiling.py --seed 0 --n 200               # the targets of box_targets
+    python experiments/ceiling.py --seed 0 --n 200 --resample    # ... of invalid_starts: resample
+    python experiments/ceiling.py --planner results/table3_enveloping --n 1000
 
-For every target of ``scenarios.box_targets(seed, range(n), r_tar)`` (the targets of
-Table 3's config at that seed) ``jaxcr.ceiling.search`` looks for ANY configuration within
-the joint limits that cages it (gap test, clearance >= 0, enveloping angle > pi, plane
-offset <= 0.05 m): Adam from 32 starts on a smooth caging penalty, no planner and no path
-from C0. Every claimed configuration is re-checked by ``ceiling.verify``. The fraction
-found bounds every planner's caged rate from above *for plans that may start anywhere*.
+For every target ``jaxcr.ceiling.search`` looks for ANY configuration within the joint
+limits that encircles it (``metrics.encircled`` at that configuration: clear of the
+solid target and of itself, the sideways escape blocked): Adam from 32 starts on a
+smooth penalty, no planner. Every certificate is re-checked by ``ceiling.verify``. The
+fraction found bounds from above every planner's encircled rate.
 
-A plan starts at C0, and ``caged`` asks for no collision over the whole plan, C0
-included: a target whose expanded cylinder C0 already touches cannot be caged by any plan
-from C0. So the script also prints that start-collision fraction, and with ``--planner``
-(a result folder of the same seed, r_tar and targets) the planner's caged rate, its caged
-rate among the targets C0 is clear of, and a map (``ceiling_map_s<seed>.png``) of where
-the uncaged and the start-colliding targets lie. Writes ``ceiling_s<seed>_r<r_tar>.npz``
-and the printed report (``.md``) into ``--out`` (default ``results/ceiling``).
+Each certificate is then tested for reachability from C0 (``ceiling.reachable``): the
+joint-space straight line C0 -> certificate, certified collision-free piece by piece
+(``contact.swept_clearance`` and the self-clearance, bisected until certified). That
+test is only *sufficient*: "reachable" proves a collision-free path; the others are
+"not certified by a straight path". A C0 that overlaps the target is never reachable.
+
+Targets: ``scenarios.box_targets(seed, range(n), r_tar)``, or with ``--resample``
+``scenarios.valid_box_targets`` with C0 (``scenario.invalid_starts: resample``: every
+target clear of the arm at C0). With ``--planner`` (a result folder of
+``jaxcr.experiment``) the targets and the start configurations are those of the run,
+rebuilt from its metadata (``runner.round_targets``: seed, r_tar, invalid_starts, C0
+and its perturbation), checked against its rows; the report adds the planner's encircled
+rate (its ``encircled`` column), how it splits over the certified / reachable targets,
+whether its own encircled final configurations verify as certificates, and a map
+(``ceiling_map_<tag>.png``). Writes ``ceiling_<tag>.npz`` and the printed report
+(``.md``) into ``--out`` (default ``results/ceiling``).
 """
 
 from __future__ import annotations
@@ -28,13 +37,69 @@ from pathlib import Path
 import numpy as np
 
 
+def _rate(k: int, n: int) -> str:
+    """``k/n = p% [lo, hi]`` with the Wilson interval (``k/0`` for ``n = 0``)."""
+    from jaxcr import metrics
+
+    if n == 0:
+        return f"{k}/0"
+    lo, hi = metrics.wilson_interval(k, n)
+    return f"{k}/{n} = {k / n:.1%} [{lo:.1%}, {hi:.1%}]"
+
+
+def planner_rows(runs, variant: str, rounds: np.ndarray, centres: np.ndarray):
+    """The rows of ``variant`` for ``rounds`` (in that order) of a ``runs.parquet`` frame,
+    or an error message: every round present, with an ``encircled`` value and the target
+    centre ``centres (R, 3)``."""
+    if variant not in set(runs.variant):
+        return None, f"no variant {variant!r} (has {sorted(set(runs.variant))})"
+    if "encircled" not in runs.columns:
+        return None, "no 'encircled' column (written before the encircled outcome?)"
+    d = runs[runs.variant == variant].set_index("round").reindex(rounds)
+    if d.encircled.isna().any():
+        return None, f"does not hold every round 0..{len(rounds) - 1}"
+    if not np.allclose(d[["target_x", "target_y", "target_z"]].to_numpy(float), centres):
+        return None, "its targets differ from the ones drawn here (seed, r_tar, --resample?)"
+    return d, None
+
+
+def compare(encircled: np.ndarray, certified: np.ndarray, reachable: np.ndarray,
+            start_overlap: np.ndarray, finals_certified: np.ndarray | None = None) -> list[str]:
+    """Report lines: the planner's encircled rate against the ceiling's flags (all
+    ``(R,)`` bool; ``finals_certified``: the planner's final configurations verified as
+    certificates, or ``None``)."""
+    enc = np.asarray(encircled, bool)
+    n = enc.size
+    lines = [f"- planner encircled: {_rate(int(enc.sum()), n)}",
+             f"  - of the {int(certified.sum())} targets with a certificate: "
+             f"{int((enc & certified).sum())}; of the {int(reachable.sum())} reachable by the "
+             f"straight line: {int((enc & reachable).sum())}",
+             f"  - certified but not encircled: {int((certified & ~enc).sum())} (reachable by "
+             f"the straight line: {int((reachable & ~enc).sum())})",
+             f"  - encircled without a straight-line-reachable certificate: "
+             f"{int((enc & ~reachable).sum())} (the straight test is only sufficient)",
+             f"  - encircled though C0 overlaps the target: {int((enc & start_overlap).sum())}"
+             " (must be 0)"]
+    if finals_certified is not None:
+        fin = np.asarray(finals_certified, bool)
+        lines += [f"  - its encircled final configurations that verify as certificates: "
+                  f"{int((fin & enc).sum())}/{int(enc.sum())}; encircled where the search found "
+                  f"no certificate: {int((enc & ~certified).sum())}"]
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=None, help="default 0, or the run's")
     ap.add_argument("--n", type=int, default=1000, help="targets (rounds 0..n-1)")
-    ap.add_argument("--r-tar", type=float, default=0.12)
+    ap.add_argument("--r-tar", type=float, default=None, help="default 0.12, or the run's")
+    ap.add_argument("--resample", action="store_true",
+                    help="draw the targets as scenario.invalid_starts: resample does "
+                         "(scenarios.valid_box_targets with C0); with --planner the run decides")
     ap.add_argument("--planner", help="result folder of a planner run on the same targets")
     ap.add_argument("--variant", default="with_posture", help="its variant to compare")
+    ap.add_argument("--lanes", type=int, default=3200, help="(target, start) lanes per batch")
+    ap.add_argument("--iters", type=int, default=None, help="Adam iterations (default 200)")
     ap.add_argument("--out", default="results/ceiling")
     a = ap.parse_args()
     if a.n < 1:
@@ -43,60 +108,99 @@ def main() -> None:
     from jaxcr import runtime
 
     runtime.configure("float64")
-    import jax
-    import jax.numpy as jnp
-
-    from jaxcr import ceiling, fields, grasping, kinematics, metrics, scenarios
-    from jaxcr.params import Options
+    from jaxcr import ceiling, scenarios
     from jaxcr.robot import Robot
 
-    robot = Robot()
-    ts = scenarios.box_targets(a.seed, np.arange(a.n), r_tar=a.r_tar)
-    res = ceiling.search(robot, ts.targets, ceiling.Config())
-    q = res["q_inner"]
-    check = ceiling.verify(robot, ts.targets, q)
-    cageable = check["cages_inner"]
-    assert np.array_equal(cageable, res["cageable_inner"]), "a certificate did not verify"
-
-    # the start: does C0 itself touch the expanded target?
-    n_g = grasping.n_grasp(robot, a.r_tar)
-    opts = Options(n_grasp=n_g)
-    c0 = jnp.asarray(scenarios.C0_SPATIAL)
-    tg_plan = jax.vmap(lambda t: fields.planning_target(t, opts))(ts.targets)
-    start_c = np.asarray(jax.vmap(
-        lambda t: metrics.clearance(robot, kinematics.forward(robot, c0), t))(tg_plan))
-    start_coll = start_c < 0
-
-    k, n = int(cageable.sum()), a.n
-    lo, hi = metrics.wilson_interval(k, n)
-    lines = [f"# Caging ceiling, seed {a.seed}, r_tar {a.r_tar} m, {n} targets",
-             "",
-             f"- cageable by some configuration (32 starts x 200 Adam steps, verified): "
-             f"{k}/{n} = {k / n:.1%} [{lo:.1%}, {hi:.1%}] ({res['seconds']:.0f} s)",
-             f"- C0 collides with the expanded target at the start: {int(start_coll.sum())}/{n}"
-             f" = {start_coll.mean():.1%}, so a plan from C0 can cage at most "
-             f"{(cageable & ~start_coll).mean():.1%}"]
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    tag = f"s{a.seed}_r{a.r_tar:g}"
-    save = dict(round=ts.round, centre=np.asarray(ts.targets.centre), axis_angle=ts.axis_angle,
-                cageable=cageable, q=q, start_clearance=start_c)
+    rounds = np.arange(a.n)
+    robot, runs, variant_c0 = Robot(), None, scenarios.C0_SPATIAL
     if a.planner:
         import pandas as pd
 
-        runs = pd.read_parquet(Path(a.planner) / "runs.parquet")
-        d = runs[runs.variant == a.variant].set_index("round").reindex(ts.round)
-        if d.caged.isna().any() or not np.allclose(d[["target_x", "target_y", "target_z"]],
-                                                   np.asarray(ts.targets.centre)):
-            sys.exit(f"error: --planner: {a.planner} does not hold the rounds 0..{n - 1} "
-                     f"of seed {a.seed} (variant {a.variant})")
-        caged = d.caged.to_numpy(bool)
-        ok = ~start_coll
-        lines += [f"- planner ({a.planner}, {a.variant}): caged {caged.mean():.1%}; among "
-                  f"the {int(ok.sum())} targets C0 is clear of: {caged[ok].mean():.1%}; "
-                  f"uncaged but clear at the start: {int((~caged & ok).sum())}"]
-        save["planner_caged"] = caged
-        _map(out / f"ceiling_map_{tag}.png", ts, start_coll, caged, cageable)
+        from jaxcr import config, results, runner
+
+        path = Path(a.planner) / "runs.parquet"
+        try:
+            meta = results.read_metadata(path)
+            resolved = config.resolve(results.config_from_metadata(meta, str(path)))
+            variants = {v.name: v for v in resolved.variants}
+            if a.variant not in variants:
+                sys.exit(f"error: --variant: {a.planner} has no variant {a.variant!r} "
+                         f"(has {sorted(variants)})")
+            if a.seed is not None and a.seed != resolved.config.seed:
+                sys.exit(f"error: --seed {a.seed}: {a.planner} was run with seed "
+                         f"{resolved.config.seed}")
+            if a.r_tar is not None and a.r_tar != resolved.config.scenario.r_tar:
+                sys.exit(f"error: --r-tar {a.r_tar}: {a.planner} was run with r_tar "
+                         f"{resolved.config.scenario.r_tar}")
+            ts = runner.round_targets(resolved, rounds)
+            c0 = runner.start_configurations(resolved, rounds, variants[a.variant].c0)
+            robot = variants[a.variant].robot
+            seed, r_tar = resolved.config.seed, float(resolved.config.scenario.r_tar)
+            how = (f"as the run drew them (invalid_starts: "
+                   f"{scenarios.invalid_starts(resolved.config.scenario)})")
+        except (OSError, ValueError) as exc:  # ResultsError, ConfigError are ValueErrors
+            sys.exit(f"error: --planner: cannot rebuild the run's targets from {path}: {exc}")
+        runs = pd.read_parquet(path)
+    else:
+        seed = 0 if a.seed is None else a.seed
+        r_tar = 0.12 if a.r_tar is None else a.r_tar
+        c0 = np.tile(np.asarray(variant_c0, np.float64), (a.n, 1))
+        if a.resample:
+            ts = scenarios.valid_box_targets(seed, rounds, robot, c0, r_tar=r_tar)
+            how = "valid_box_targets with C0 (invalid_starts: resample)"
+        else:
+            ts = scenarios.box_targets(seed, rounds, r_tar=r_tar)
+            how = "box_targets (invalid_starts: keep)"
+
+    cfg = ceiling.Config() if a.iters is None else ceiling.Config(iters=a.iters)
+    res = ceiling.search(robot, ts.targets, cfg, lanes=a.lanes, c0=c0)
+    q = res["q"]
+    check = ceiling.verify(robot, ts.targets, q)
+    certified, reachable = res["certified"], res["reachable"]
+    assert np.array_equal(check["certified"], certified), "a certificate did not verify"
+    start_c = scenarios.start_clearance(robot, ts.targets, c0)
+    start_overlap = start_c < 0
+    assert not (reachable & start_overlap).any(), "reachable from a C0 in the target"
+
+    n = a.n
+    status = res["reach_status"]
+    lines = [f"# Encirclement ceiling, seed {seed}, r_tar {r_tar} m, {n} targets",
+             "",
+             f"- targets: {how}; resampled rounds: {int((ts.rejected > 0).sum())}",
+             f"- with a certificate (metrics.encircled at a configuration within the limits; "
+             f"{res['n_starts']} starts x {cfg.iters} Adam steps, verified): "
+             f"{_rate(int(certified.sum()), n)} ({res['seconds']:.0f} s)",
+             f"- reachable from C0 by the straight line (certified collision-free, sufficient "
+             f"test): {_rate(int(reachable.sum()), n)} ({res['reach_seconds']:.0f} s); "
+             f"of the certified: not certified because the line collides "
+             f"{int((status == ceiling.COLLIDES).sum())} ({int((certified & start_overlap).sum())}"
+             f" of them: C0 overlaps the target), undecided "
+             f"{int((status == ceiling.UNDECIDED).sum())}",
+             f"- C0 overlaps the target at the start: {_rate(int(start_overlap.sum()), n)} "
+             "(never reachable)"]
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tag = f"s{seed}_r{r_tar:g}" + ("_resample" if (a.resample and not a.planner) else "")
+    save = dict(round=ts.round, centre=np.asarray(ts.targets.centre), axis_angle=ts.axis_angle,
+                certified=certified, reachable=reachable, q=q, start_clearance=start_c,
+                reach_status=np.asarray(status, str), opening=check["opening"],
+                clearance=check["clearance"], self_clearance=check["self_clearance"])
+    if runs is not None:
+        from jaxcr import results
+
+        d, problem = planner_rows(runs, a.variant, ts.round, np.asarray(ts.targets.centre))
+        if problem:
+            sys.exit(f"error: --planner: {a.planner} ({a.variant}): {problem}")
+        enc = d.encircled.to_numpy(bool)
+        cols = results.q_columns(robot.n_segments)
+        finals = None
+        if all(c in d.columns for c in cols):
+            finals = ceiling.verify(robot, ts.targets, d[cols].to_numpy(float))["certified"]
+            save["planner_final_certified"] = finals
+        lines.append(f"- planner: {a.planner}, variant {a.variant}")
+        lines += compare(enc, certified, reachable, start_overlap, finals)
+        save["planner_encircled"] = enc
+        _map(out / f"ceiling_map_{tag}.png", ts, start_overlap, enc, certified, reachable)
         lines.append(f"- map: {out / f'ceiling_map_{tag}.png'}")
     np.savez(out / f"ceiling_{tag}.npz", **save)
     text = "\n".join(lines) + "\n"
@@ -104,19 +208,22 @@ def main() -> None:
     print(text, end="")
 
 
-def _map(path: Path, ts, start_coll, caged, cageable) -> None:
-    """Targets in the box (x-y and x-z) and by axis angle: caged, uncaged with a clear
-    start, start in collision, and not cageable at all."""
+def _map(path: Path, ts, start_overlap, encircled, certified, reachable) -> None:
+    """Targets in the box (x-y and x-z) and by axis angle: encircled by the planner, not
+    encircled with a reachable certificate, with an unreachable one, C0 overlapping, and
+    no certificate at all."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     c = np.asarray(ts.targets.centre)
-    groups = [("caged", caged, "tab:green", "."),
-              ("uncaged, clear start", ~caged & ~start_coll, "tab:orange", "o"),
-              ("C0 collides at the start", start_coll, "tab:red", "x"),
-              ("no caging configuration", ~cageable, "k", "s")]
+    groups = [("encircled", encircled, "tab:green", "."),
+              ("missed, reachable certificate", ~encircled & reachable, "tab:orange", "o"),
+              ("missed, certificate not reachable by a line",
+               ~encircled & certified & ~reachable & ~start_overlap, "tab:purple", "^"),
+              ("C0 overlaps the target", start_overlap, "tab:red", "x"),
+              ("no certificate", ~certified, "k", "s")]
     fig, ax = plt.subplots(1, 3, figsize=(13, 4))
     for name, m, col, mk in groups:
         if not m.any():

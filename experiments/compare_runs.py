@@ -11,7 +11,9 @@ spike amplifies rounding differences into different trajectories).
 
 With ``--exact`` it instead checks that every column both files hold is bitwise equal
 (floats compared as their 64-bit patterns), prints ``IDENTICAL: R rows x C columns`` and
-exits 0, or names the first column that differs and exits 1.
+exits 0, or names the first column that differs and exits 1. ``--ignore COL,COL`` leaves
+columns out of that check and prints, for each, how many rows differ (e.g. the contact
+columns, which the exact contact model changed while the plans stayed the same).
 """
 
 from __future__ import annotations
@@ -52,18 +54,24 @@ def compare(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFram
     return table, m.loc[~m.same_status, cols]
 
 
-def exact(a: pd.DataFrame, b: pd.DataFrame) -> str | None:
-    """None when every shared column is bitwise equal, else the first column that is not."""
+def same_rows(x: pd.Series, y: pd.Series) -> np.ndarray:
+    """Per row: the two values are bitwise equal (floats as their 64-bit patterns)."""
+    u, v = x.to_numpy(), y.to_numpy()
+    if u.dtype.kind == "f" and v.dtype.kind == "f":
+        if u.dtype != v.dtype:
+            return np.zeros(len(u), bool)
+        return u.view(np.uint64 if u.itemsize == 8 else np.uint32) == v.view(
+            np.uint64 if v.itemsize == 8 else np.uint32)
+    return (x.reset_index(drop=True) == y.reset_index(drop=True)).to_numpy()
+
+
+def exact(a: pd.DataFrame, b: pd.DataFrame, ignore=()) -> str | None:
+    """None when every shared column (but ``ignore``) is bitwise equal, else the first
+    column that is not."""
     if len(a) != len(b):
         return f"row count {len(a)} != {len(b)}"
-    for c in [c for c in a.columns if c in b.columns]:
-        x, y = a[c].to_numpy(), b[c].to_numpy()
-        if x.dtype.kind == "f" and y.dtype.kind == "f":
-            same = x.dtype == y.dtype and np.array_equal(
-                x.view(np.uint8), y.view(np.uint8))
-        else:
-            same = bool((a[c].reset_index(drop=True) == b[c].reset_index(drop=True)).all())
-        if not same:
+    for c in [c for c in a.columns if c in b.columns and c not in ignore]:
+        if not same_rows(a[c], b[c]).all():
             return c
     return None
 
@@ -75,16 +83,23 @@ def main() -> None:
     ap.add_argument("--show", type=int, default=10, help="disagreeing rounds to list")
     ap.add_argument("--exact", action="store_true",
                     help="check the shared columns are bitwise equal instead")
+    ap.add_argument("--ignore", default="",
+                    help="with --exact: comma-separated columns left out (their changes are "
+                         "counted)")
     args = ap.parse_args()
     if args.exact:
         a, b = load(args.a), load(args.b)
-        bad = exact(a, b)
+        ignore = [c for c in args.ignore.split(",") if c]
+        bad = exact(a, b, ignore)
         if bad is not None:
             sys.exit(f"DIFFERENT: {bad}")
-        shared = [c for c in a.columns if c in b.columns]
+        shared = [c for c in a.columns if c in b.columns and c not in ignore]
         only = sorted(set(a.columns) ^ set(b.columns))
         print(f"IDENTICAL: {len(a)} rows x {len(shared)} columns"
               + (f" (columns only in one: {only})" if only else ""))
+        for c in ignore:
+            if c in a.columns and c in b.columns:
+                print(f"  {c}: {int((~same_rows(a[c], b[c])).sum())} of {len(a)} rows differ")
         return
     table, parted = compare(load(args.a), load(args.b))
     print(table.to_string(float_format=lambda x: f"{x:.3f}"))

@@ -1,37 +1,61 @@
-"""Planner-free caging ceiling (ours): can ANY configuration within the joint limits
-cage a target?
+"""Planner-free encirclement ceiling (ours): can ANY configuration within the joint
+limits encircle a target, and can the arm get there from C0 along a straight line?
 
-A configuration ``q`` *cages* a target when (the package's metrics, ``Options()``
-readings, ``n_grasp`` from eq. 23):
+**Certificate.** A configuration ``q`` is a *certificate* for a target when
 
-* ``metrics.gap < 2 r_tar``                          (eq. 24; ``gap_points`` inner or backbone)
-* ``metrics.clearance >= 0``                          (120 key points vs. cylinder + r_CR)
-* ``metrics.enveloping_angle > pi``                   (grasping segments wrap the axis)
-* ``|metrics.plane_offset| <= 0.05``                  (grasp plane through O_tar)
-* ``|q_i| <= q_max``                                  (joint limits)
+* ``metrics.encircled(clearance, self_clearance, blocked)`` holds at ``q`` -- the one
+  owner of the outcome, at one configuration (its clearance passed as the swept
+  clearance): the link tubes clear of the solid finite target (``metrics.clearance``,
+  exact, end faces and rims included), no two links that share no joint overlap
+  (``contact.self_clearance``) and the grasping segments block the target's sideways
+  escape (``metrics.sideways(...).blocked``: opening ``< 2 r_tar``, every grasping
+  vertex within the target's axial slab);
+* and ``|q_i| <= q_max`` (the joint limits).
 
-The ceiling ignores how the robot gets there (no path from C0 is required), so it is an
-upper bound on any planner's collision-free caging success.
+``hard_metrics`` computes that decision (``certified``) with diagnostics beside it (the
+eq. 24 gaps, the enveloping angle, the plane offset, the opening, the slab excess);
+only ``certified`` decides. Ignoring how the robot gets there, the fraction of targets
+with a certificate bounds from above every planner's encircled rate.
 
-Search: for every target, ``S`` starts (C0, random configurations and "wrap"
-configurations: delivery segment random, grasping segments curled with equal bends) are
-optimised with Adam on a smooth penalty (``loss`` below) in an unconstrained
-parametrisation ``q = q_max tanh(z)`` (joint limits hold by construction). Every
-``check_every`` iterations the *exact* hard test is applied to every lane; a target is
-cageable if any lane passes at any checkpoint. Gradients are forward mode (8 tangents,
-``jax.jvp``), much cheaper to compile than reverse mode through ``kinematics.forward``.
+**Reachability** (``reachable``). A certificate is *reachable* when the joint-space
+straight line from C0 to it is certified collision-free: cut into pieces (``pieces``
+to start, each uncertified piece bisected up to ``max_halvings`` times), every piece
+``[q_a, q_b]`` must have ``contact.swept_clearance(c(q_a), c(q_b),
+contact.motion_bound(robot, kin(q_a), q_b - q_a)) >= 0`` (the link tubes never touch
+the target in between) and ``contact.self_clearance >= 0`` at both ends; by default
+(``self_swept``) the self-contact is also certified in between, pair by pair, with the
+same motion bound (a pair's distance moves at most ``delta_i + delta_j`` over a piece).
+This is a *sufficient* test only: ``reachable = False`` means "not certified by the
+straight path", not "unreachable" (another path may well exist, and a planner may find
+it). A C0 that overlaps the target (or itself) is never reachable.
+
+**Search.** For every target, ``S`` starts (C0, noisy copies of it, random
+configurations, "wrap" and target-aimed wrap configurations) are optimised with Adam on
+a smooth penalty (``loss``) in the unconstrained parametrisation ``q = q_max tanh(z)``
+(joint limits hold by construction). Every ``check_every`` iterations the exact test is
+applied to every lane; a target has a certificate if any lane passes at any checkpoint
+(each lane keeps the configuration of its first pass). Gradients are forward mode
+(``2S`` tangents, ``jax.jvp``), much cheaper to compile than reverse mode through
+``kinematics.forward``. After the search every passing lane's certificate is tested
+for reachability and a reachable one is reported when there is one.
 
 Loss (all ``h`` a Huber-like smooth hinge, ``h(x) = x^2/2`` on ``[0, 1]``,
-``x - 1/2`` above, 0 below)::
+``x - 1/2`` above, 0 below; ``c_k``: ``contact.point_clearance`` of the key points,
+the ball of radius ``r_CR`` about each against the solid target, end faces and rims
+included; ``a_v``: axial coordinates of the grasping vertices)::
 
-    L = w_g h((gap - (2 r_tar - m_g)) / s_g)
-      + w_p h((|plane_offset| - (0.05 - m_p)) / s_p)
-      + w_w h((pi + m_w - enveloping_angle) / s_w)
-      + w_c sum_i h((m_c - d_i) / s_c)          d_i: signed distance of key point i
-                                                to the r_CR-expanded finite cylinder
+    L = w_g h((gap_bb - (2 (r_tar + r_CR) - m_g)) / s_g)    opening proxy (see below)
+      + w_w h((pi + m_w - enveloping_angle) / s_w)         wrap the axis
+      + w_a sum_v h((|a_v| - (L_tar / 2 - m_a)) / s_a)     grasping vertices in the slab
+      + w_c sum_k h((m_c - c_k) / s_c)                     clear of the solid target
+      + w_s h((m_s - self_clearance) / s_s)                clear of itself
 
-with ``w_g, w_c`` ramped linearly from ``w0`` to 1 over the first ``ramp`` fraction of
-the iterations (continuation: first wrap and plane, then gap and clearance).
+with ``w_g, w_c, w_s`` ramped linearly from ``w0`` to 1 over the first ``ramp``
+fraction of the iterations (continuation: first wrap and slab, then gap and
+clearances). The gap term is a smooth stand-in for the opening: with the grasping
+segments in the slab and clear of the target, a wrap beyond pi whose end-to-end
+backbone distance is below ``2 (r_tar + r_CR)`` makes the first and last grasping
+links' fundamental cycle wind with opening ``< 2 r_tar``.
 """
 
 from __future__ import annotations
@@ -46,15 +70,13 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxcr import fields, grasping, kinematics, metrics, target as tg
+from jaxcr import contact, fields, grasping, kinematics, metrics, target as tg
 from jaxcr.params import Options
 from jaxcr.robot import Robot
 from jaxcr.scenarios import C0_SPATIAL
 
-PLANE_TOL = 0.05  #: |plane_offset| bound of the caging test (m; envelop.plane_tolerance)
-#: readings of the test: the gap reading, and ``_free``: also no self-contact (``self_contact``)
-_GAPS = ("inner", "backbone", "inner_free", "backbone_free")
-SELF_SEP = 12  #: key points closer than this along the backbone are not self-contact pairs
+#: Reachability statuses (``reachable``'s ``status``).
+CERTIFIED, COLLIDES, UNDECIDED = "certified", "collides", "undecided"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,26 +94,26 @@ class Config:
     lr: float = 0.05
     lr_final: float = 1.0  #: cosine decay of the learning rate to lr * lr_final (1: constant)
     check_every: int = 10
-    # margins of the smooth objective (hard test has none)
-    m_gap: float = 0.01
-    m_plane: float = 0.01
+    # margins of the smooth objective (the hard test has none)
+    m_gap: float = 0.02
+    m_slab: float = 0.02
     m_wrap: float = 0.15
     m_clear: float = 0.005
+    m_self: float = 0.005
     # scales of the hinge arguments
     s_gap: float = 0.02
-    s_plane: float = 0.02
+    s_slab: float = 0.02
     s_wrap: float = 0.2
     s_clear: float = 0.01
+    s_self: float = 0.01
     # weights and continuation
     w_gap: float = 1.0
-    w_plane: float = 1.0
+    w_slab: float = 1.0
     w_wrap: float = 1.0
     w_clear: float = 1.0
-    w0: float = 0.05  #: initial weight factor of gap and clearance terms
+    w_self: float = 1.0  #: weight of the self-contact penalty (0: off)
+    w0: float = 0.05  #: initial weight factor of the gap and clearance terms
     ramp: float = 0.3  #: fraction of iterations over which w0 -> 1
-    gap_points: str = "backbone"  #: gap reading used by the objective (the stricter one)
-    w_self: float = 0.0  #: weight of the self-contact penalty (0: off; only for *_free)
-    m_self: float = 0.005  #: its margin (m)
     # start sampling
     near_std: float = 0.2  #: rad
     random_scale: float = 0.9  #: random starts uniform in +-random_scale q_max
@@ -104,64 +126,65 @@ class Config:
         for f in ("wrap_bend", "aimed_bend"):
             object.__setattr__(self, f, tuple(getattr(self, f)))
 
+    @property
+    def n_starts(self) -> int:
+        return 1 + self.n_near + self.n_random + self.n_wrap + self.n_aimed
+
 
 # ----------------------------------------------------------------------------- metrics
 def hard_metrics(robot: Robot, q: jnp.ndarray, tgt: tg.Target, n_grasp: int) -> dict:
-    """Exact caging metrics of one configuration (one planning target)."""
+    """The exact test of one configuration (one planning target): ``certified``
+    (``metrics.encircled`` at ``q`` and within the joint limits, the decision) and the
+    terms and diagnostics beside it, all scalars:
+
+    ``clearance``, ``self_clearance`` (m), ``opening`` (m, ``inf``: no winding cycle),
+    ``blocked``, ``in_slab``, ``winding`` (``metrics.sideways``), ``encircled``,
+    ``in_limits``; diagnostics only: ``slab_excess`` (m, largest grasping-vertex
+    ``|axial| - L / 2``, ``<= 0`` in the slab), ``gap_inner``, ``gap_backbone`` (eq. 24
+    readings, m), ``wrap`` (enveloping angle, rad), ``plane`` (plane offset, m)."""
     kin = kinematics.forward(robot, q)
-    opt_in = Options(n_grasp=n_grasp, gap_points="inner")
-    opt_bb = Options(n_grasp=n_grasp, gap_points="backbone")
+    clear = metrics.clearance(robot, kin, tgt)
+    self_c = contact.self_clearance(robot, kin)
+    side = metrics.sideways(robot, kin, tgt, n_grasp)
+    in_limits = jnp.all(jnp.abs(q) <= robot.q_max)
+    enc = metrics.encircled(clear, self_c, side.blocked)
+    axial = tg.axial(tgt, metrics.grasp_chain(robot, kin, n_grasp))
     return dict(
-        gap_inner=metrics.gap(robot, kin, tgt, opt_in),
-        gap_backbone=metrics.gap(robot, kin, tgt, opt_bb),
-        clearance=metrics.clearance(robot, kin, tgt),
+        certified=enc & in_limits,
+        encircled=enc,
+        in_limits=in_limits,
+        clearance=clear,
+        self_clearance=self_c,
+        opening=side.opening,
+        blocked=side.blocked,
+        in_slab=side.in_slab,
+        winding=side.winding,
+        slab_excess=jnp.max(jnp.abs(axial)) - tgt.length / 2,
+        gap_inner=metrics.gap(robot, kin, tgt, Options(n_grasp=n_grasp, gap_points="inner")),
+        gap_backbone=metrics.gap(robot, kin, tgt,
+                                 Options(n_grasp=n_grasp, gap_points="backbone")),
         wrap=metrics.enveloping_angle(robot, kin, tgt, n_grasp),
         plane=metrics.plane_offset(robot, kin, tgt, n_grasp),
-        in_limits=jnp.all(jnp.abs(q) <= robot.q_max),
-        self_contact=_self_contact(robot, kin),
     )
 
 
-def _self_contact(robot: Robot, kin, min_sep: int = SELF_SEP):
-    """Smallest distance between backbone points (base + 120 key points) at least
-    ``min_sep`` points apart along the backbone, minus ``2 r_CR`` (m); negative means two
-    links touch. NOT part of the brief's caging test: only the ``*_free`` readings use it."""
-    # full (K+1)^2 matrix with a static mask: a gather of the pairs is ~15x slower on CPU
-    p = jnp.concatenate([jnp.zeros_like(kin.key_points[..., :1, :]), kin.key_points], -2)
-    k = p.shape[-2]
-    far = np.abs(np.arange(k)[:, None] - np.arange(k)[None, :]) >= min_sep
-    d2 = sum((p[..., :, None, c] - p[..., None, :, c]) ** 2 for c in range(3))
-    d2 = jnp.where(jnp.asarray(far), d2, jnp.inf)
-    return jnp.sqrt(jnp.min(d2, (-1, -2))) - 2 * robot.r_cr
-
-
-def conditions(m: dict, r_tar) -> dict:
-    """Boolean pass flags of each hard condition (works on jnp or np arrays)."""
-    return dict(
-        gap_inner=m["gap_inner"] < 2 * r_tar,
-        gap_backbone=m["gap_backbone"] < 2 * r_tar,
-        clearance=m["clearance"] >= 0,
-        wrap=m["wrap"] > math.pi,
-        plane=abs(m["plane"]) <= PLANE_TOL,
-        limits=m["in_limits"],
-        self=m["self_contact"] >= 0,
-    )
-
-
-def violation_score(m: dict, r_tar, gap_key: str = "gap_inner", free: bool = False):
-    """Number of failed conditions + a normalised violation size in [0, 1) per condition
-    (used only to pick the 'best start' of an uncageable target)."""
+def violation_score(m: dict, r_tar, r_cr):
+    """Number of failed terms of the test + a normalised violation size in [0, 1) per
+    term (used only to pick the 'best start' of a target without a certificate)."""
     xp = jnp if isinstance(m["wrap"], jnp.ndarray) else np
+    # the opening when some cycle winds, else the end-to-end gap (its stand-in)
+    opening = xp.where(xp.isfinite(m["opening"]), m["opening"],
+                       m["gap_backbone"] - 2 * r_cr)
     v = [
-        xp.maximum(m[gap_key] - 2 * r_tar, 0) / (2 * r_tar),
         xp.maximum(-m["clearance"], 0) / 0.2,
-        xp.maximum(math.pi - m["wrap"], 0) / math.pi,
-        xp.maximum(xp.abs(m["plane"]) - PLANE_TOL, 0) / 0.5,
+        xp.maximum(-m["self_clearance"], 0) / 0.07,
+        xp.maximum(m["slab_excess"], 0) / 0.5,
+        xp.where(m["blocked"] | ~m["in_slab"], 0.0,
+                 xp.maximum(opening - 2 * r_tar, 1e-6) / (2 * r_tar)),
+        xp.where(xp.isfinite(m["opening"]), 0.0, xp.maximum(math.pi - m["wrap"], 1e-6) / math.pi),
     ]
-    if free:
-        v.append(xp.maximum(-m["self_contact"], 0) / 0.07)
-    n_fail = sum((x > 0).astype(float) for x in v)
-    return n_fail + sum(xp.minimum(x, 1.0) for x in v) / 4.5
+    n_fail = sum((x > 0).astype(float) for x in v[:4])
+    return n_fail + sum(xp.minimum(x, 1.0) for x in v) / 5.5
 
 
 # ----------------------------------------------------------------------------- objective
@@ -172,29 +195,24 @@ def _h(x):
 
 
 def loss(robot: Robot, z: jnp.ndarray, tgt: tg.Target, n_grasp: int, cfg: Config, ramp_w):
-    """The smooth caging penalty of ``q = q_max tanh(z)`` (module docstring)."""
+    """The smooth encirclement penalty of ``q = q_max tanh(z)`` (module docstring)."""
     q = robot.q_max * jnp.tanh(z)
     kin = kinematics.forward(robot, q)
-    opts = Options(n_grasp=n_grasp, gap_points=cfg.gap_points)
     r = tgt.radius
-    gap = metrics.gap(robot, kin, tgt, opts)
-    po = metrics.plane_offset(robot, kin, tgt, n_grasp)
+    gap = metrics.gap(robot, kin, tgt, Options(n_grasp=n_grasp, gap_points="backbone"))
     env = metrics.enveloping_angle(robot, kin, tgt, n_grasp)
-    d, _ = tg.cylinder_distance(tgt, kin.key_points, robot.r_cr)
-    l_gap = cfg.w_gap * _h((gap - (2 * r - cfg.m_gap)) / cfg.s_gap)
-    l_plane = cfg.w_plane * _h((jnp.abs(po) - (PLANE_TOL - cfg.m_plane)) / cfg.s_plane)
+    axial = tg.axial(tgt, metrics.grasp_chain(robot, kin, n_grasp))
+    clear, _ = contact.point_clearance(robot, tgt, kin.key_points)
+    l_gap = cfg.w_gap * _h((gap - (2 * (r + robot.r_cr) - cfg.m_gap)) / cfg.s_gap)
     l_wrap = cfg.w_wrap * _h((math.pi + cfg.m_wrap - env) / cfg.s_wrap)
-    l_clear = cfg.w_clear * jnp.sum(_h((cfg.m_clear - d) / cfg.s_clear))
-    total = ramp_w * (l_gap + l_clear) + l_plane + l_wrap
-    if cfg.w_self > 0:  # every 2nd backbone point, pairs >= SELF_SEP apart
-        p = jnp.concatenate([jnp.zeros((1, 3), kin.key_points.dtype), kin.key_points], 0)[::2]
-        k = p.shape[0]
-        far = jnp.asarray(np.abs(np.arange(k)[:, None] - np.arange(k)[None, :]) >= SELF_SEP // 2)
-        d2 = sum((p[:, None, c] - p[None, :, c]) ** 2 for c in range(3))
-        gapp = jnp.sqrt(jnp.where(far, d2, 1.0) + 1e-12) - 2 * robot.r_cr
-        pen = jnp.where(far, _h((cfg.m_self - gapp) / cfg.s_clear), 0.0)
-        total = total + ramp_w * cfg.w_self * 0.5 * jnp.sum(pen)
-    return total
+    l_slab = cfg.w_slab * jnp.sum(_h((jnp.abs(axial) - (tgt.length / 2 - cfg.m_slab))
+                                     / cfg.s_slab))
+    l_clear = cfg.w_clear * jnp.sum(_h((cfg.m_clear - clear) / cfg.s_clear))
+    ramped = l_gap + l_clear
+    if cfg.w_self > 0:
+        self_c = contact.self_clearance(robot, kin)
+        ramped = ramped + cfg.w_self * _h((cfg.m_self - self_c) / cfg.s_self)
+    return ramp_w * ramped + l_wrap + l_slab
 
 
 def _value_and_grad_fwd(f, z):
@@ -226,14 +244,31 @@ def aimed_wraps(robot: Robot, tgt: tg.Target, q_del: jnp.ndarray, bend: jnp.ndar
     return jnp.concatenate([q_del, jnp.tile(g, n_g)])
 
 
-def make_starts(robot: Robot, cfg: Config, tgts: tg.Target, key=None) -> np.ndarray:
-    """``(T, S, 8)`` start configurations (q, within the limits) for planning targets
-    ``tgts`` (leaves ``(T, ...)``)."""
+def _per_target(c0, T: int, n_q: int) -> np.ndarray:
+    """``(T, n_q)`` one start configuration per target from ``c0`` (``(n_q,)`` or
+    ``(T, n_q)``)."""
+    c0 = np.asarray(C0_SPATIAL if c0 is None else c0, np.float64)
+    if c0.shape not in ((n_q,), (T, n_q)):
+        raise ValueError(f"c0: expected ({n_q},) or ({T}, {n_q}), got {c0.shape}")
+    return np.broadcast_to(c0, (T, n_q))
+
+
+def make_starts(robot: Robot, cfg: Config, tgts: tg.Target, key=None, c0=None) -> np.ndarray:
+    """``(T, S, n_q)`` start configurations (q, within the limits) for planning targets
+    ``tgts`` (leaves ``(T, ...)``); ``c0`` (default ``C0_SPATIAL``; ``(n_q,)`` or
+    ``(T, n_q)``) is the first start and the centre of the near starts."""
     key = jax.random.PRNGKey(cfg.seed) if key is None else key
-    qm = float(robot.q_max)
-    k1, k2, k3, k4, k5, k6, k7, k8 = jax.random.split(key, 8)
     T = int(tgts.radius.shape[0])
-    c0 = jnp.broadcast_to(jnp.asarray(C0_SPATIAL), (T, 1, robot.n_q))
+    c0 = jnp.asarray(_per_target(c0, T, robot.n_q))
+    return np.asarray(_starts(robot, cfg, tgts, key, c0))
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def _starts(robot: Robot, cfg: Config, tgts: tg.Target, key, c0):
+    qm = robot.q_max
+    k1, k2, k3, k4, k5, k6, k7, k8 = jax.random.split(key, 8)
+    T = tgts.radius.shape[0]
+    c0 = c0[:, None, :]
     near = c0 + cfg.near_std * jax.random.normal(k6, (T, cfg.n_near, robot.n_q))
     rnd = jax.random.uniform(k1, (T, cfg.n_random, robot.n_q), minval=-1, maxval=1)
     rnd = cfg.random_scale * qm * rnd
@@ -254,9 +289,9 @@ def make_starts(robot: Robot, cfg: Config, tgts: tg.Target, key=None) -> np.ndar
     a_b = jax.random.uniform(k8, (T, n_a), minval=cfg.aimed_bend[0], maxval=cfg.aimed_bend[1]) * qm
     per_t = jax.vmap(lambda t, qd, bb: jax.vmap(
         lambda q1, b1: aimed_wraps(robot, t, q1, b1))(qd, bb))
-    aimed = per_t(tgts, a_del, a_b) if n_a else jnp.zeros((T, 0, robot.n_q))
+    aimed = per_t(tgts, a_del, a_b) if n_a else jnp.zeros((T, 0, robot.n_q), c0.dtype)
     starts = jnp.concatenate([c0, near, rnd, wrap, aimed], 1)
-    return np.asarray(jnp.clip(starts, -0.999 * qm, 0.999 * qm))
+    return jnp.clip(starts, -0.999 * qm, 0.999 * qm)
 
 
 # ----------------------------------------------------------------------------- search
@@ -269,7 +304,7 @@ def _planning_targets(targets: tg.Target) -> tg.Target:
 
 @functools.partial(jax.jit, static_argnames=("n_grasp", "cfg"))
 def _search(robot, tgts: tg.Target, q0: jnp.ndarray, n_grasp: int, cfg: Config):
-    """Optimise ``q0 (T, S, 8)`` against ``tgts (T,)``; returns per-lane records."""
+    """Optimise ``q0 (T, S, n)`` against ``tgts (T,)``; returns per-lane records."""
     T, S, n = q0.shape
     lane_tgt = jax.tree_util.tree_map(lambda x: jnp.repeat(x, S, 0), tgts)
     r_lane = lane_tgt.radius
@@ -281,11 +316,14 @@ def _search(robot, tgts: tg.Target, q0: jnp.ndarray, n_grasp: int, cfg: Config):
     state = opt.init(z)
     ramp_iters = max(int(cfg.ramp * total), 1)
 
+    # a jitted test: its trace is shared by the eval_shape below and the loop
+    hard_j = jax.jit(hard_metrics, static_argnames=("n_grasp",))
+
     def vg(z_l, t_l, w):
         return _value_and_grad_fwd(lambda zz: loss(robot, zz, t_l, n_grasp, cfg, w), z_l)
 
     vg_b = jax.vmap(vg, in_axes=(0, 0, None))
-    hard_b = jax.vmap(lambda q, t: hard_metrics(robot, q, t, n_grasp))
+    hard_b = jax.vmap(lambda q, t: hard_j(robot, q, t, n_grasp=n_grasp))
 
     def step(i, carry):
         z, state = carry
@@ -297,65 +335,75 @@ def _search(robot, tgts: tg.Target, q0: jnp.ndarray, n_grasp: int, cfg: Config):
     def evaluate(z):
         q = robot.q_max * jnp.tanh(z)
         m = hard_b(q, lane_tgt)
-        c = conditions(m, r_lane)
-        base = c["clearance"] & c["wrap"] & c["plane"] & c["limits"]
-        ok = {g: base & c["gap_" + g.split("_")[0]] for g in _GAPS}
-        ok = {g: v & c["self"] if g.endswith("_free") else v for g, v in ok.items()}
-        score = {g: violation_score(m, r_lane, "gap_" + g.split("_")[0],
-                                    g.endswith("_free")) for g in _GAPS}
-        return q, m, ok, score
+        return q, m, m["certified"], violation_score(m, r_lane, robot.r_cr)
+
+    def pick(c, a, b):  # per lane: a where c, else b
+        return jnp.where(c.reshape(c.shape + (1,) * (a.ndim - 1)), a, b)
 
     def update(rec, it, q, m, ok, score):
-        rec = dict(rec)
-        for g in _GAPS:
-            new = ok[g] & ~rec["ok_" + g]
-            rec["ok_" + g] = rec["ok_" + g] | ok[g]
-            rec["q_" + g] = jnp.where(new[:, None], q, rec["q_" + g])
-            rec["first_" + g] = jnp.where(new, it, rec["first_" + g])
-            better = score[g] < rec["score_" + g]
-            rec["score_" + g] = jnp.where(better, score[g], rec["score_" + g])
-            rec["qbest_" + g] = jnp.where(better[:, None], q, rec["qbest_" + g])
-            rec["mbest_" + g] = jax.tree_util.tree_map(
-                lambda a, b: jnp.where(better, a, b), m, rec["mbest_" + g]
-            )
-        return rec
+        new = ok & ~rec["ok"]
+        better = score < rec["score"]
+        return dict(
+            ok=rec["ok"] | ok,
+            q=pick(new, q, rec["q"]),
+            first=jnp.where(new, it, rec["first"]),
+            score=jnp.where(better, score, rec["score"]),
+            qbest=pick(better, q, rec["qbest"]),
+            mbest=jax.tree_util.tree_map(lambda a, b: pick(better, a, b), m, rec["mbest"]),
+        )
 
-    def block(b, carry):
+    def block(b, carry):  # block 0 only evaluates the starts (one trace of the test)
         z, state, rec = carry
         z, state = jax.lax.fori_loop(
-            b * cfg.check_every, (b + 1) * cfg.check_every, step, (z, state)
+            jnp.maximum(b - 1, 0) * cfg.check_every, b * cfg.check_every, step, (z, state)
         )
-        rec = update(rec, (b + 1) * cfg.check_every, *evaluate(z))
+        rec = update(rec, b * cfg.check_every, *evaluate(z))
         return z, state, rec
 
-    q, m, ok, score = evaluate(z)
-    rec = {}
-    for g in _GAPS:
-        rec.update({"ok_" + g: ok[g], "q_" + g: q, "first_" + g: jnp.where(ok[g], 0, -1),
-                    "score_" + g: score[g], "qbest_" + g: q, "mbest_" + g: m})
-    z, state, rec = jax.lax.fori_loop(0, n_blocks, block, (z, state, rec))
+    one = jax.eval_shape(lambda q, t: hard_j(robot, q, t, n_grasp=n_grasp), z[0],
+                         jax.tree_util.tree_map(lambda x: x[0], lane_tgt))  # (a cached trace)
+    rec = dict(ok=jnp.zeros(T * S, bool), q=jnp.zeros_like(z), first=jnp.full(T * S, -1),
+               score=jnp.full(T * S, jnp.inf, z.dtype), qbest=jnp.zeros_like(z),
+               mbest=jax.tree_util.tree_map(lambda s: jnp.zeros((T * S,) + s.shape, s.dtype),
+                                            one))
+    z, state, rec = jax.lax.fori_loop(0, n_blocks + 1, block, (z, state, rec))
     return jax.tree_util.tree_map(lambda x: x.reshape((T, S) + x.shape[1:]), rec)
 
 
 def search(robot: Robot, targets: tg.Target, cfg: Config = Config(), lanes: int = 3200,
-           starts: np.ndarray | None = None, verbose: bool = False) -> dict:
+           starts: np.ndarray | None = None, c0=None, reach: bool = True,
+           verbose: bool = False, **reach_kw) -> dict:
     """Run the ceiling search over a batch of scenario targets (``Target`` with leaves
     ``(T, ...)``, the scenario's axis sign; the planning sign is applied here), in chunks
     of about ``lanes`` (target, start) lanes.
 
-    Returns host numpy arrays; for each gap reading ``g`` in (inner, backbone):
-    ``cageable_g (T,)`` (any start passed the exact test at any checkpoint), ``ok_g
-    (T, S)`` per start, ``first_g (T, S)`` iteration of the first pass (-1: never),
-    ``q_g (T, 8)`` a caging configuration (or the best found), and at the target's best
-    start (lowest ``violation_score`` over starts and checkpoints) ``best_start_g``,
-    ``best_q_g`` and the exact metrics ``best_g_<metric>``. ``seconds``: wall time.
+    Args:
+      c0: the start configuration of the plans the ceiling stands for (``(n_q,)`` or
+        ``(T, n_q)``, default ``C0_SPATIAL``): the first start, the centre of the near
+        starts, and the start of the reachability test.
+      reach: test every passing lane's certificate for reachability from ``c0``
+        (``reachable``, with ``reach_kw``) and report a reachable one when there is one.
+
+    Returns host numpy arrays:
+      ``certified (T,)``: some start passed the exact test (``hard_metrics``) at some
+      checkpoint; ``q (T, n_q)``: the certificate (a reachable one if any, else the
+      first passing lane's) or, without one, the best configuration found;
+      ``lane (T,)``: its start (-1: none passed); ``reachable (T,)``: ``q`` is certified
+      reachable from ``c0`` by the straight line (False without ``reach``);
+      ``reach_status (T,)``: ``reachable``'s status of ``q`` (``""`` when not tested);
+      ``ok (T, S)`` per start, ``first (T, S)`` iteration of its first pass (-1: never),
+      ``lane_q (T, S, n_q)`` each lane's first passing configuration,
+      ``lane_reachable (T, S)``; at the best start (lowest ``violation_score`` over starts
+      and checkpoints) ``best_start``, ``best_q`` and the metrics ``best_<metric>``;
+      ``seconds``, ``reach_seconds``: wall times, ``n_starts``.
     """
     r_tar = float(np.asarray(targets.radius).reshape(-1)[0])
     n_g = grasping.n_grasp(robot, r_tar)
     T = int(np.asarray(targets.radius).shape[0])
+    c0 = _per_target(c0, T, robot.n_q)
     tg_all = _planning_targets(targets)
     t0 = time.time()
-    q0_all = make_starts(robot, cfg, tg_all) if starts is None else np.asarray(starts)
+    q0_all = make_starts(robot, cfg, tg_all, c0=c0) if starts is None else np.asarray(starts)
     S = q0_all.shape[1]
     chunk = max(1, min(T, lanes // S))
     out = []
@@ -372,36 +420,164 @@ def search(robot: Robot, targets: tg.Target, cfg: Config = Config(), lanes: int 
         if verbose:
             print(f"  targets {a}-{b}: {time.time() - t0:.1f} s", flush=True)
     rec = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, 0), *out)
+    seconds = time.time() - t0
     idx = np.arange(T)
-    res = dict(seconds=time.time() - t0, n_starts=S)
-    for g in _GAPS:
-        ok = rec["ok_" + g]
-        best = np.argmin(rec["score_" + g], axis=1)
-        first_ok = np.argmax(ok, axis=1)
-        res["cageable_" + g] = ok.any(1)
-        res["ok_" + g] = ok
-        res["first_" + g] = rec["first_" + g]
-        res["best_start_" + g] = best
-        res["best_q_" + g] = rec["qbest_" + g][idx, best]
-        res["q_" + g] = np.where(ok.any(1)[:, None], rec["q_" + g][idx, first_ok],
-                                 res["best_q_" + g])
-        for k, v in rec["mbest_" + g].items():
-            res[f"best_{g}_{k}"] = v[idx, best]
+    ok = rec["ok"]
+    lane_reach = np.zeros_like(ok)
+    lane_status = np.full(ok.shape, "", dtype=object)
+    t1 = time.time()
+    if reach and ok.any():
+        ti, si = np.nonzero(ok)
+        pick = jax.tree_util.tree_map(lambda x: np.asarray(x)[ti], targets)
+        r = reachable(robot, pick, rec["q"][ti, si], c0[ti], **reach_kw)
+        lane_reach[ti, si] = r["reachable"]
+        lane_status[ti, si] = r["status"]
+    best = np.argmin(rec["score"], axis=1)
+    certified = ok.any(1)
+    lane = np.where(lane_reach.any(1), np.argmax(lane_reach, 1),
+                    np.where(certified, np.argmax(ok, 1), -1))
+    res = dict(seconds=seconds, reach_seconds=time.time() - t1, n_starts=S,
+               certified=certified, lane=lane, reachable=lane_reach.any(1),
+               reach_status=np.where(certified, lane_status[idx, np.maximum(lane, 0)], ""),
+               ok=ok, first=rec["first"], lane_q=rec["q"], lane_reachable=lane_reach,
+               best_start=best, best_q=rec["qbest"][idx, best])
+    res["q"] = np.where(certified[:, None], rec["q"][idx, np.maximum(lane, 0)], res["best_q"])
+    for k, v in rec["mbest"].items():
+        res["best_" + k] = v[idx, best]
     return res
 
 
+@functools.partial(jax.jit, static_argnames=("n_grasp",))
+def _verify(robot, q, tgts, n_grasp):
+    return jax.vmap(lambda qq, t: hard_metrics(robot, qq, t, n_grasp))(q, tgts)
+
+
 def verify(robot: Robot, targets: tg.Target, q: np.ndarray) -> dict:
-    """Re-evaluate the exact metrics of ``q (T, 8)`` against ``targets`` (independent of
-    the search; for checking claimed caging configurations)."""
+    """Re-evaluate the exact test of ``q (T, n_q)`` against ``targets`` (independent of
+    the search; for checking claimed certificates): ``hard_metrics`` as host arrays,
+    ``certified`` the decision."""
     r_tar = float(np.asarray(targets.radius).reshape(-1)[0])
     n_g = grasping.n_grasp(robot, r_tar)
-    tgts = _planning_targets(targets)
-    m = jax.jit(jax.vmap(lambda qq, t: hard_metrics(robot, qq, t, n_g)))(jnp.asarray(q), tgts)
-    m = {k: np.asarray(v) for k, v in m.items()}
-    c = conditions(m, r_tar)
-    base = c["clearance"] & c["wrap"] & c["plane"] & c["limits"]
-    m["cages_inner"] = base & c["gap_inner"]
-    m["cages_backbone"] = base & c["gap_backbone"]
-    m["cages_inner_free"] = m["cages_inner"] & c["self"]
-    m["cages_backbone_free"] = m["cages_backbone"] & c["self"]
-    return m
+    m = _verify(robot, jnp.asarray(q), _planning_targets(targets), n_g)
+    return {k: np.asarray(v) for k, v in m.items()}
+
+
+# ----------------------------------------------------------------------------- reachability
+def _self_pair_clearances(robot: Robot, kin) -> tuple[jnp.ndarray, np.ndarray, np.ndarray]:
+    """``(clearance (..., P), first, second)``: the surface distance of every pair of
+    ``contact.self_pairs`` (its minimum is ``contact.self_clearance``)."""
+    v = contact.backbone(robot, kin)
+    i, j = contact.self_pairs(robot)
+    dist, _, _ = contact.segment_segment(v[..., i, :], v[..., i + 1, :],
+                                         v[..., j, :], v[..., j + 1, :])
+    return dist - 2 * robot.r_cr, i, j
+
+
+@functools.partial(jax.jit, static_argnames=("self_swept",))
+def _pieces(robot, qa, qb, centre, axis, radius, length, self_swept):
+    """Per piece ``[qa, qb]`` (leading axis ``P``): ``(swept, end, self_end,
+    self_swept, end_a)``: the swept clearance bound from the target, the smaller end
+    clearance, the smaller end self-clearance, the swept self-clearance bound (``inf``
+    when not asked for) and the clearance at ``qa``."""
+    target = tg.Target(centre=centre, axis=axis, radius=radius, length=length)
+    kin_a, kin_b = kinematics.forward(robot, qa), kinematics.forward(robot, qb)
+    c_a = contact.link_clearances(robot, kin_a, target)
+    c_b = contact.link_clearances(robot, kin_b, target)
+    delta = contact.motion_bound(robot, kin_a, qb - qa)
+    swept = contact.swept_clearance(c_a, c_b, delta)
+    end_a = jnp.min(c_a, -1)
+    end = jnp.minimum(end_a, jnp.min(c_b, -1))
+    self_end = jnp.minimum(contact.self_clearance(robot, kin_a),
+                           contact.self_clearance(robot, kin_b))
+    if self_swept:
+        s_a, i, j = _self_pair_clearances(robot, kin_a)
+        s_b, _, _ = _self_pair_clearances(robot, kin_b)
+        bound = 0.5 * (s_a + s_b - delta[..., i] - delta[..., j])
+        s_sw = jnp.min(jnp.minimum(bound, jnp.minimum(s_a, s_b)), -1)
+    else:
+        s_sw = jnp.full_like(self_end, jnp.inf)
+    return swept, end, self_end, s_sw, end_a
+
+
+def reachable(robot: Robot, targets: tg.Target, q, c0=None, pieces: int = 64,
+              max_halvings: int = 12, max_pieces: int = 1 << 15, self_swept: bool = True,
+              batch: int = 4096) -> dict:
+    """Whether each configuration ``q (T, n_q)`` is certified reachable from ``c0``
+    (``(n_q,)`` or ``(T, n_q)``, default ``C0_SPATIAL``) by a collision-free joint path
+    against ``targets`` (leaves ``(T, ...)``; solid cylinders).
+
+    The test is the joint-space straight line ``c0 -> q``, cut into ``pieces`` equal
+    pieces; a piece ``[q_a, q_b]`` is certified when ``contact.swept_clearance`` of its
+    ends' link clearances with ``contact.motion_bound(robot, kin(q_a), q_b - q_a)`` is
+    ``>= 0`` and ``contact.self_clearance >= 0`` at both ends (with ``self_swept``, the
+    default, the self-contact of every pair is bounded over the piece too, by
+    ``(s(q_a) + s(q_b) - delta_i - delta_j) / 2``). An uncertified piece is bisected, at
+    most ``max_halvings`` times (and while the path has at most ``max_pieces`` pieces;
+    pieces are evaluated ``batch`` at a time, padded: one compiled shape);
+    the path is decided *not* certified as soon as a piece end touches the target or
+    itself (the straight line then collides), or when the bisection gives up.
+
+    This is a SUFFICIENT test: ``reachable`` True proves a collision-free path (the
+    straight line); False means only "not certified by the straight path" -- another
+    path (or a planner) may still get there. A ``c0`` that overlaps the target or
+    itself is never reachable.
+
+    Returns host arrays: ``reachable (T,)`` bool, ``status (T,)`` (``CERTIFIED``,
+    ``COLLIDES``: some point of the line touches the target or the arm itself,
+    ``UNDECIDED``: the bisection gave up), ``start_clearance`` (m, at ``c0``),
+    ``path_clearance`` (m, the certified lower bound of the target clearance along the
+    line; nan unless certified) and ``pieces (T,)`` (certified pieces: for a certified
+    path, its final partition).
+    """
+    q = np.asarray(q, np.float64)
+    T, n_q = q.shape
+    c0 = np.array(_per_target(c0, T, n_q))
+    leaves = [np.broadcast_to(np.asarray(x, np.float64), shape) for x, shape in
+              zip((targets.centre, targets.axis, targets.radius, targets.length),
+                  ((T, 3), (T, 3), (T,), (T,)))]
+    status = np.full(T, CERTIFIED, dtype=object)
+    alive = np.ones(T, bool)
+    bound = np.full(T, np.inf)
+    n_cert = np.zeros(T, np.int64)
+    start = np.full(T, np.nan)
+    # pending pieces: path, t_a, t_b, halvings so far
+    path = np.repeat(np.arange(T), pieces)
+    ta = np.tile(np.arange(pieces) / pieces, T)
+    tb = np.tile(np.arange(1, pieces + 1) / pieces, T)
+    level = np.zeros(path.shape, np.int64)
+    while path.size:
+        res = [np.empty(path.size) for _ in range(5)]
+        for a in range(0, path.size, batch):
+            sl = slice(a, min(a + batch, path.size))
+            p = path[sl]
+            pad = np.concatenate([np.arange(p.size), np.zeros(batch - p.size, np.int64)])
+            pp, sa, sb = p[pad], ta[sl][pad, None], tb[sl][pad, None]
+            qa = c0[pp] + sa * (q[pp] - c0[pp])
+            qb = c0[pp] + sb * (q[pp] - c0[pp])
+            out = _pieces(robot, jnp.asarray(qa), jnp.asarray(qb),
+                          *(jnp.asarray(x[pp]) for x in leaves), self_swept)
+            for r, o in zip(res, out):
+                r[sl] = np.asarray(o)[:p.size]
+        swept, end, self_end, s_sw, end_a = res
+        start[path[ta == 0]] = end_a[ta == 0]  # the pieces that start at c0
+        hit = (end < 0) | (self_end < 0)  # a point of the line touches: not certifiable
+        ok = (swept >= 0) & (s_sw >= 0) & ~hit
+        bad = np.unique(path[hit])
+        status[bad[alive[bad]]] = COLLIDES
+        alive[bad] = False
+        np.minimum.at(bound, path[ok], swept[ok])
+        n_cert += np.bincount(path[ok], minlength=T)
+        split = ~ok & ~hit & alive[path]
+        n_split = np.bincount(path[split], minlength=T)
+        give_up = split & ((level >= max_halvings) | (n_cert + 2 * n_split > max_pieces)[path])
+        gone = np.unique(path[give_up])
+        status[gone[alive[gone]]] = UNDECIDED
+        alive[gone] = False
+        split &= alive[path]
+        mid = 0.5 * (ta[split] + tb[split])
+        ta, tb = np.stack([ta[split], mid], 1).ravel(), np.stack([mid, tb[split]], 1).ravel()
+        path = np.repeat(path[split], 2)
+        level = np.repeat(level[split] + 1, 2)
+    reach = status == CERTIFIED
+    return dict(reachable=reach, status=status, start_clearance=start,
+                path_clearance=np.where(reach, bound, np.nan), pieces=n_cert)

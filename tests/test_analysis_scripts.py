@@ -41,3 +41,34 @@ def test_compare_runs_flags_parted_rounds():
     table, parted = cr.compare(base, other)
     assert abs(table.loc["a", "status_agree"] - 2 / 3) < 1e-12
     assert list(parted["round"]) == [2]
+
+
+def test_ceiling_script_reads_encircled_and_compares_with_the_ceiling():
+    """experiments/ceiling.py: the planner's rows are taken by round from the
+    ``encircled`` column and refused when a round is missing or the targets differ; the
+    report splits the planner's encircled targets over the certified / reachable ones."""
+    import numpy as np
+
+    ce = load("ceiling")
+    centres = np.array([[0.3, 0.0, 0.35], [0.25, 0.1, 0.3], [0.35, -0.1, 0.4]])
+    runs = pd.DataFrame(dict(variant=["a"] * 3, round=[2, 0, 1], encircled=[True, False, True],
+                             target_x=centres[[2, 0, 1], 0], target_y=centres[[2, 0, 1], 1],
+                             target_z=centres[[2, 0, 1], 2]))
+    d, problem = ce.planner_rows(runs, "a", np.arange(3), centres)
+    assert problem is None and list(d.encircled) == [False, True, True]
+    assert "no variant" in ce.planner_rows(runs, "b", np.arange(3), centres)[1]
+    assert "every round" in ce.planner_rows(runs, "a", np.arange(4), np.zeros((4, 3)))[1]
+    assert "differ" in ce.planner_rows(runs, "a", np.arange(3), centres + 0.01)[1]
+    assert "encircled" in ce.planner_rows(runs.drop(columns="encircled"), "a", np.arange(3),
+                                          centres)[1]
+    enc = d.encircled.to_numpy(bool)
+    lines = ce.compare(enc, np.array([True, True, False]), np.array([False, True, False]),
+                       np.array([True, False, False]), np.array([False, True, True]))
+    text = "\n".join(lines)
+    assert "planner encircled: 2/3" in text
+    assert "of the 2 targets with a certificate: 1; of the 1 reachable by the straight line: 1" \
+        in text
+    assert "encircled without a straight-line-reachable certificate: 1" in text
+    assert "encircled though C0 overlaps the target: 0" in text
+    assert "verify as certificates: 2/2; encircled where the search found no certificate: 1" \
+        in text

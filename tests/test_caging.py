@@ -185,23 +185,85 @@ def test_paper_presets_compile_the_paper_program():
             "none", "gap", "cap", "off")
 
 
-def test_ceiling_search_finds_verified_caging_configurations():
+@jax.jit
+def _independent_check(q, centre, axis, radius, length):
+    """Per configuration ``q (B, 8)`` against its target: ``metrics.encircled`` (n_grasp
+    3, at one configuration), the self-clearance and the clearance (m), from the
+    package's metrics and contact geometry, not ``jaxcr.ceiling`` (one compiled program)."""
+    t = Target(centre, axis, radius, length)
+    kin = kinematics.forward(ROBOT, q)
+    self_c = contact.self_clearance(ROBOT, kin)
+    clear = metrics.clearance(ROBOT, kin, t)
+    side = jax.vmap(lambda k, tt: metrics.sideways(ROBOT, k, tt, 3))(kin, t)
+    return metrics.encircled(clear, self_c, side.blocked), self_c, clear
+
+
+def test_ceiling_certificates_are_encircled_within_the_limits_and_reachability_holds():
     """The planner-free ceiling (jaxcr.ceiling) on 3 Table 3 targets with a small search:
-    every configuration it reports as caging passes the exact test of metrics (via
-    ``ceiling.verify`` and, independently, ``metrics.configuration_caged``), lies within
-    the joint limits, and at least one target is caged."""
-    from jaxcr import ceiling
+    every certificate it reports (each target's and each passing lane's) is encircled
+    (``metrics.encircled``, recomputed here at the returned q), free of self-contact and
+    within the joint limits; the reachable flags are those of ``ceiling.reachable``, and
+    every configuration sampled along a reachable certificate's straight line from C0 is
+    clear of the target and of itself."""
+    from jaxcr import ceiling, grasping
 
     ts = scenarios.box_targets(0, np.arange(3))
+    assert grasping.n_grasp(ROBOT, 0.12) == 3
     small = ceiling.Config(n_near=3, n_random=2, n_aimed=4, iters=60, check_every=10)
     res = ceiling.search(ROBOT, ts.targets, small, lanes=64)
-    ok = res["cageable_inner"]
-    assert ok.any()
-    q = res["q_inner"]
-    assert (np.abs(q) <= float(ROBOT.q_max)).all()
-    np.testing.assert_array_equal(ceiling.verify(ROBOT, ts.targets, q)["cages_inner"], ok)
-    opts = Options(n_grasp=3)
-    for i in np.flatnonzero(ok):
-        t = fields.planning_target(jax.tree.map(lambda a: a[i], ts.targets), opts)
-        terms = metrics.cage_terms(ROBOT, kinematics.forward(ROBOT, jnp.asarray(q[i])), t, opts)
-        assert bool(metrics.configuration_caged(terms, 0.12, 0.05))
+    cert, q, reach = res["certified"], res["q"], res["reachable"]
+    assert cert.any() and reach.any() and not (reach & ~cert).any()
+    np.testing.assert_array_equal(res["ok"].any(1), cert)
+    for i in np.flatnonzero(cert):  # the reported certificate is one of its passing lanes
+        assert res["ok"][i, res["lane"][i]]
+        np.testing.assert_array_equal(q[i], res["lane_q"][i, res["lane"][i]])
+    ti, si = np.nonzero(res["ok"])
+    lane_q = res["lane_q"][ti, si]
+    assert (np.abs(lane_q) <= float(ROBOT.q_max)).all()
+    # the reachable flags: ceiling.reachable of the reported certificates
+    idx = np.flatnonzero(cert)
+    pick = jax.tree.map(lambda a: np.asarray(a)[idx], ts.targets)
+    again = ceiling.reachable(ROBOT, pick, q[idx])
+    np.testing.assert_array_equal(again["reachable"], reach[idx])
+    # one batch, checked independently: every passing lane's certificate, then 257
+    # configurations along the first reachable certificate's straight line from C0
+    k = int(np.flatnonzero(again["reachable"])[0])
+    c0 = np.asarray(scenarios.C0_SPATIAL)
+    line = c0 + np.linspace(0.0, 1.0, 257)[:, None] * (q[idx[k]] - c0)
+    rows = np.concatenate([ti, np.full(len(line), idx[k])])
+    leaves = [np.asarray(x)[rows] for x in (ts.targets.centre, ts.targets.axis,
+                                            ts.targets.radius, ts.targets.length)]
+    enc, self_c, clear = map(np.asarray, _independent_check(
+        jnp.asarray(np.concatenate([lane_q, line])), *map(jnp.asarray, leaves)))
+    n = len(ti)
+    assert enc[:n].all() and (self_c[:n] >= 0).all()
+    assert (self_c[n:] >= 0).all() and clear[n:].min() >= again["path_clearance"][k] >= 0
+
+
+def test_ceiling_reachable_hand_cases():
+    """``ceiling.reachable`` (straight line from C0, certified piece by piece): True far
+    from every target; False when C0 overlaps the target (whatever the certificate), and
+    False when both ends are clear but the straight line passes through the target."""
+    from jaxcr import ceiling
+
+    c0 = np.asarray(scenarios.C0_SPATIAL)
+    tip = np.asarray(contact.backbone(ROBOT, kinematics.forward(ROBOT, jnp.asarray(c0))))[8]
+    side_a = np.array([0.0, 0.5, 0, 0, 0, 0, 0, 0])  # the arm bent in x-z, one way
+    side_b = -side_a  # ... and the other: straight (through z = 1.2) half-way
+    far = target(centre=(-1.0, -1.0, 0.4))
+    on_c0 = target(centre=tuple(tip))
+    middle = target(centre=(0.0, 0.0, 1.2), r=0.05, length=0.2)
+    targets = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), far, on_c0, middle)
+    starts = np.stack([c0, c0, side_a])
+    goals = np.stack([c0 + 0.3, c0 + 0.3, side_b])
+    out = ceiling.reachable(ROBOT, targets, goals, starts)
+    np.testing.assert_array_equal(out["reachable"], [True, False, False])
+    assert list(out["status"]) == [ceiling.CERTIFIED, ceiling.COLLIDES, ceiling.COLLIDES]
+    assert out["start_clearance"][1] < 0 <= min(out["start_clearance"][[0, 2]])
+    assert out["pieces"][0] >= 64 and out["path_clearance"][0] > 0
+    assert np.isnan(out["path_clearance"][1:]).all()
+    # the default C0 is C0_SPATIAL
+    alone = ceiling.reachable(ROBOT, jax.tree.map(lambda a: a[:2], targets), goals[:2])
+    np.testing.assert_array_equal(alone["reachable"], [True, False])
+
+
