@@ -47,7 +47,12 @@ if [ "$what" = all ] || [ "$what" = beyond ]; then
 for s in 0 1 2; do run beyond_s$s configs/beyond.yaml --set seed=$s; done
 for s in 0 1 2; do run table3_enveloping_s$s configs/table3_enveloping.yaml --set seed=$s; done
 run enveloping_ablation configs/enveloping_ablation.yaml
-run table3_enveloping_r016 configs/table3_enveloping.yaml --set scenario.r_tar=0.16
+for s in 0 1; do
+  run table3_enveloping_r016_s$s configs/table3_enveloping.yaml --set scenario.r_tar=0.16 --set seed=$s
+done
+run table3_enveloping_keep configs/table3_enveloping.yaml --set scenario.invalid_starts=keep
+run table3_enveloping_L03 configs/table3_enveloping.yaml --set scenario.target_length=0.3
+run table3_enveloping_L10 configs/table3_enveloping.yaml --set scenario.target_length=1.0
 run table3_enveloping_c0pert configs/table3_enveloping.yaml --set c0_perturbation=0.05
 run table2_enveloping  configs/table2.yaml --set preset=enveloping
 run planar_enveloping  configs/planar.yaml --set preset=enveloping
@@ -57,15 +62,16 @@ run enveloping_plans   configs/table3_enveloping.yaml --set rounds=2 --set chunk
 python -m jaxcr.figures results/enveloping_plans --animate > /dev/null
 cp results/enveloping_plans/figures/fig_motion_with_posture_r0.png docs/figures/enveloping_plan_r0.png
 cp results/enveloping_plans/figures/fig_motion_with_posture_r0.gif docs/figures/enveloping_plan_r0.gif
-for s in 0 1 2; do
-  python experiments/ceiling.py --seed $s --planner results/table3_enveloping_s$s
-done
-cp results/ceiling/ceiling_map_s0_r0.12.png docs/figures/ceiling_map_s0.png
+python experiments/ceiling.py --n 200 --planner results/table3_enveloping_s0
+python experiments/ceiling.py --n 200 --planner results/table3_enveloping_keep
+python experiments/dense_check.py results/table3_enveloping_s1 --rounds 200
 
 python experiments/beyond_table.py results/beyond_s0 results/beyond_s1 results/beyond_s2
 python experiments/beyond_table.py results/table3_enveloping_s0 results/table3_enveloping_s1 \
-  results/table3_enveloping_s2 results/table3_enveloping_r016 results/table3_enveloping_c0pert \
-  results/table2_enveloping results/planar_enveloping results/planar_016_enveloping
+  results/table3_enveloping_s2 results/table3_enveloping_keep results/table3_enveloping_r016_s0 \
+  results/table3_enveloping_r016_s1 results/table3_enveloping_L03 results/table3_enveloping_L10 \
+  results/table3_enveloping_c0pert results/table2_enveloping results/planar_enveloping \
+  results/planar_016_enveloping
 python experiments/beyond_table.py results/enveloping_ablation
 fi
 

@@ -199,7 +199,13 @@ def segment_segment(p0, p1, q0, q1):
     re-solved against the other; parallel segments handled; ``s, t`` under
     ``stop_gradient``). Works for any dimension of the last axis."""
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    dot = lambda a, b: jnp.sum(a * b, -1)  # noqa: E731
+
+    def dot(a, b):  # explicit adds: one summation order whatever the batch shape
+        out = a[..., 0] * b[..., 0]
+        for k in range(1, a.shape[-1]):
+            out = out + a[..., k] * b[..., k]
+        return out
+
     a, e, f = dot(d1, d1), dot(d2, d2), dot(d2, r)
     c, b = dot(d1, r), dot(d1, d2)
     tiny = 1e-30
@@ -297,8 +303,18 @@ def motion_bound(robot: Robot, kin: kinematics.Kinematics, dq: jnp.ndarray) -> j
     reach = jnp.maximum(near, far) * mask
     rate = jnp.sqrt(dq[..., 0::2] ** 2 + dq[..., 1::2] ** 2)  # (..., S)
     a = jnp.repeat(rate, robot.joints_per_segment, axis=-1)  # (..., N)
-    v0 = jnp.sum(a[..., None, :] * reach, axis=-1)
-    v1 = jnp.sum((a * jnp.cumsum(a, axis=-1))[..., None, :] * jnp.asarray(arms, dq.dtype), -1)
+    # explicit adds over the joints (a reduce's order may depend on the batch shape, and
+    # a lane's result must not)
+    before, acc = [], jnp.zeros_like(a[..., 0])
+    for n in range(a.shape[-1]):
+        acc = acc + a[..., n]
+        before.append(acc)  # sum_{m <= n} a_m
+    arms = jnp.asarray(arms, dq.dtype)
+    v0 = jnp.zeros_like(reach[..., 0])
+    v1 = jnp.zeros_like(reach[..., 0])
+    for n in range(a.shape[-1]):
+        v0 = v0 + a[..., n, None] * reach[..., n]
+        v1 = v1 + (a[..., n] * before[n])[..., None] * arms[:, n]
     return v0 + v1
 
 

@@ -127,8 +127,10 @@ def sideways(chain: jnp.ndarray, target: tg.Target, r_cr) -> Sideways:
         c_i = p0 + s[..., None] * (p1 - p0)
         c_j = q0 + t[..., None] * (q1 - q0)
         theta = _angle(xy[..., :-1, :], xy[..., 1:, :])  # (..., M) per-link sweep
-        prefix = jnp.concatenate([jnp.zeros_like(theta[..., :1]),
-                                  jnp.cumsum(theta, axis=-1)], -1)  # (..., M+1)
+        sums = [jnp.zeros_like(theta[..., 0])]  # explicit prefix sums: a fixed order
+        for k in range(theta.shape[-1]):
+            sums.append(sums[-1] + theta[..., k])
+        prefix = jnp.stack(sums, -1)  # (..., M+1)
         total = (_angle(c_i, p1) + (prefix[..., j] - prefix[..., i + 1])
                  + _angle(q0, c_j) + _angle(c_j, c_i))
         wind = jnp.round(total / (2 * math.pi)).astype(jnp.int32)

@@ -1,0 +1,457 @@
+"""Dense, independent check of the planner's "collision-free" claim.
+
+Claim checked: *no plan reported collision-free penetrates the target by more than
+1 mm* (``--tolerance``) when its whole path is checked densely.
+
+What is checked, for every checked plan (the first ``--rounds`` rounds of every
+variant of a result folder):
+
+* the path: every configuration ``q_0 .. q_steps`` of the plan (as trajectories.parquet
+  records them: the start, each eq. (35) update, the final configuration)
+  and, between consecutive ones, ``K >= 10`` sub-steps of the joint-space straight line
+  ``q_k + s (q_{k+1} - q_k)``, ``s = i / K``, ``i = 0 .. K``;
+* at each such configuration, the backbone polyline (base, 3 joint centres and the end
+  of each segment) sampled every ``<= 2 mm`` (``--spacing``) along every straight link,
+  both ends included; each link is a tube of radius ``r_CR``;
+* a point ``p``'s penetration ``max(0, r_CR - sdf(p))``, ``sdf`` the signed distance to
+  the *solid* finite cylinder (centre ``O_tar``, unit axis, radius ``r_tar``, length
+  ``L``; negative inside); a plan's dense penetration is the max over all of the above.
+
+"Reported collision-free" is each of the runs.parquet flags that exist:
+``collision_free`` and ``swept_clearance >= 0``; a plan claimed by either is held to
+the claim. "Reported colliding" (for the conservatism count) is ``collided`` or
+``swept_clearance < 0``, whichever exist; such a plan is *dense-clean* when its dense
+penetration is exactly 0. Also printed: the closest dense approach (smallest
+``sdf - r_CR``) of the collision-free plans, and how many plans come densely closer
+than their ``swept_clearance`` (which the planner certifies as a lower bound on the
+clearance along the whole path; informational, not part of the exit status).
+
+Independence: the physics here -- forward kinematics of the Hooke-joint chain (each
+segment ``Tz(h0) R Tz(h1) R Tz(h2) R Tz(h3)``, ``R = Rx(qx) Ry(qy)`` post-multiplied,
+base frame = identity, robot along +z at q = 0), the backbone sampling and the
+solid-cylinder signed distance -- is plain numpy written from the model's description
+and uses none of ``jaxcr.kinematics``, ``jaxcr.contact``, ``jaxcr.target`` or
+``jaxcr.metrics``. The target's geometry is read from runs.parquet's columns
+(``target_x/y/z``, ``axis_angle`` -> axis ``Rz(a) e_y = (-sin a, cos a, 0)``, ``r_tar``;
+``target_length`` if that column exists, else the config's ``scenario.target_length``)
+and the robot's numbers (link lengths, segment count, ``r_CR``) from the run's
+metadata. jaxcr is used only to *re-plan* the paths (plans are deterministic): the
+rounds are re-planned with the run's own variants (robot, options, params, C0 rebuilt
+from the metadata by ``jaxcr.results.load``) through ``jaxcr.runner.record_trajectories``
+(what ``trajectories.rounds`` of a config records, batched by
+``config.MAX_TRAJECTORY_ROUNDS``), under the run's XLA flags (CPU device count, no FMA)
+and with the slots per device each round had in the run (``replan``: a plan's last bits
+depend on them), and every path must end, after runs.parquet's ``steps`` updates, in
+runs.parquet's final ``q_*`` bit for bit (``--q-tol`` to loosen; else the script fails
+loudly, exit status 3). A folder's own trajectories.parquet is not used: recorded with
+other slots than the run's, it may differ from runs.parquet in the last bits.
+
+Run:  python experiments/dense_check.py RESULTS_DIR [--rounds 200] [--substeps 10]
+          [--spacing 0.002] [--tolerance 0.001] [--q-tol 0]
+Prints one line per variant; exit status 1 if a reported collision-free plan
+penetrates by more than the tolerance, 3 if a path does not reproduce the run (2: bad
+arguments or an unreadable result folder).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+# ------------------------------------------------------------------ independent physics
+
+
+def _rx(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    m = np.zeros(a.shape + (3, 3))
+    m[..., 0, 0] = 1.0
+    m[..., 1, 1], m[..., 1, 2] = c, -s
+    m[..., 2, 1], m[..., 2, 2] = s, c
+    return m
+
+
+def _ry(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    m = np.zeros(a.shape + (3, 3))
+    m[..., 1, 1] = 1.0
+    m[..., 0, 0], m[..., 0, 2] = c, s
+    m[..., 2, 0], m[..., 2, 2] = -s, c
+    return m
+
+
+def forward(q: np.ndarray, link_lengths, n_segments: int):
+    """numpy forward kinematics of the Hooke-joint chain.
+
+    Args:
+      q: ``(..., 2 S)`` ``[q1x, q1y, ..., qSx, qSy]`` (rad).
+      link_lengths: ``(h0, ..., hJ)`` of one segment (m).
+
+    Returns ``(joints (..., S J, 3), segment_ends (..., S, 4, 4))``: the joint centres
+    base to tip and each segment end's homogeneous pose in the base frame.
+    """
+    q = np.asarray(q, np.float64)
+    h = [float(x) for x in link_lengths]
+    n_j = len(h) - 1
+    if q.shape[-1] != 2 * n_segments:
+        raise ValueError(f"q: expected (..., {2 * n_segments}), got {q.shape}")
+    batch = q.shape[:-1]
+    rot = np.broadcast_to(np.eye(3), batch + (3, 3)).copy()
+    pos = np.zeros(batch + (3,))
+    joints, ends = [], []
+    for j in range(n_segments):
+        joint_rot = _rx(q[..., 2 * j]) @ _ry(q[..., 2 * j + 1])
+        for i in range(n_j):
+            pos = pos + h[i] * rot[..., :, 2]  # Tz(h_i): along the current z axis
+            joints.append(pos)
+            rot = rot @ joint_rot  # R(q) post-multiplied
+        pos = pos + h[n_j] * rot[..., :, 2]  # Tz(h_J) to the segment end
+        pose = np.zeros(batch + (4, 4))
+        pose[..., :3, :3], pose[..., :3, 3], pose[..., 3, 3] = rot, pos, 1.0
+        ends.append(pose)
+    return np.stack(joints, axis=-2), np.stack(ends, axis=-3)
+
+
+def backbone(q: np.ndarray, link_lengths, n_segments: int) -> np.ndarray:
+    """``(..., 1 + S (J + 1), 3)`` the backbone vertices: base origin, then per segment
+    its joint centres and its end."""
+    joints, ends = forward(q, link_lengths, n_segments)
+    n_j = len(link_lengths) - 1
+    pts = [np.zeros(joints.shape[:-2] + (3,))]
+    for j in range(n_segments):
+        pts += [joints[..., j * n_j + i, :] for i in range(n_j)]
+        pts.append(ends[..., j, :3, 3])
+    return np.stack(pts, axis=-2)
+
+
+def link_samples(link_lengths, n_segments: int, spacing: float):
+    """``(first vertex index (P,), fraction along the link (P,))`` of the sample points:
+    every link cut into ``ceil(h / spacing)`` equal pieces, both ends included."""
+    idx, frac = [], []
+    for l, h in enumerate(list(link_lengths) * n_segments):
+        n = max(1, math.ceil(h / spacing - 1e-12))
+        idx.append(np.full(n + 1, l))
+        frac.append(np.linspace(0.0, 1.0, n + 1))
+    return np.concatenate(idx), np.concatenate(frac)
+
+
+def solid_cylinder_sdf(p: np.ndarray, centre, axis, radius: float, length: float) -> np.ndarray:
+    """``(...,)`` signed distance from ``p (..., 3)`` to the solid finite cylinder
+    (negative inside): with ``a`` the axial and ``rho`` the radial coordinate,
+    ``w = (rho - radius, |a| - length / 2)``, ``sdf = |max(w, 0)| + min(max(w), 0)``."""
+    axis = np.asarray(axis, np.float64)
+    axis = axis / np.linalg.norm(axis)
+    d = np.asarray(p, np.float64) - np.asarray(centre, np.float64)
+    a = d @ axis
+    rho = np.linalg.norm(d - a[..., None] * axis, axis=-1)
+    w_r, w_a = rho - radius, np.abs(a) - length / 2
+    outside = np.hypot(np.maximum(w_r, 0.0), np.maximum(w_a, 0.0))
+    return outside + np.minimum(np.maximum(w_r, w_a), 0.0)
+
+
+def axis_from_angle(angle: float) -> np.ndarray:
+    """``Rz(angle) e_y``."""
+    return np.array([-math.sin(angle), math.cos(angle), 0.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """The robot's numbers: one segment's link lengths (m), segment count, tube radius
+    ``r_CR`` (m)."""
+
+    link_lengths: tuple[float, ...]
+    n_segments: int
+    r_cr: float
+
+
+def interpolate(path: np.ndarray, substeps: int) -> np.ndarray:
+    """``((T - 1) K + 1, 2S)``: the path with ``K`` joint-space sub-steps per move."""
+    path = np.asarray(path, np.float64)
+    if len(path) == 1:
+        return path
+    s = np.arange(substeps) / substeps
+    moves = path[:-1, None, :] + s[None, :, None] * (path[1:] - path[:-1])[:, None, :]
+    return np.concatenate([moves.reshape(-1, path.shape[1]), path[-1:]])
+
+
+def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: float,
+                    length: float, substeps: int = 10, spacing: float = 0.002,
+                    chunk: int = 2048) -> tuple[float, int]:
+    """The smallest tube-surface-to-solid-cylinder clearance (m; ``min sdf - r_CR`` over
+    every sample point of the dense path, < 0: penetration) and the index of the
+    recorded move where it happens (``k``: between ``q_k`` and ``q_{k+1}``; the last
+    configuration gives ``T - 1``)."""
+    qs = interpolate(path, substeps)
+    first, frac = link_samples(geom.link_lengths, geom.n_segments, spacing)
+    best, where = math.inf, 0
+    for a in range(0, len(qs), chunk):
+        v = backbone(qs[a:a + chunk], geom.link_lengths, geom.n_segments)  # (M, V, 3)
+        p0, p1 = v[:, first, :], v[:, first + 1, :]
+        pts = p0 + frac[None, :, None] * (p1 - p0)
+        per = solid_cylinder_sdf(pts, centre, axis, radius, length).min(axis=1) - geom.r_cr
+        i = int(np.argmin(per))
+        if per[i] < best:
+            best, where = float(per[i]), (a + i) // substeps
+    return best, where
+
+
+def dense_penetration(path: np.ndarray, geom: Geometry, centre, axis, radius: float,
+                      length: float, substeps: int = 10, spacing: float = 0.002,
+                      chunk: int = 2048) -> tuple[float, int]:
+    """The largest penetration ``max(0, r_CR - sdf)`` (m) over the dense path and the
+    recorded move where it happens (``dense_clearance``; 0 when clear)."""
+    c, where = dense_clearance(path, geom, centre, axis, radius, length, substeps, spacing,
+                               chunk)
+    return max(0.0, -c), where
+
+
+# ------------------------------------------------------------------ re-planning (jaxcr)
+
+
+def _pow2(n: int) -> int:
+    return 1 << (max(1, int(n)) - 1).bit_length()
+
+
+def run_slots(res, n_rounds: int, group: int, rounds: np.ndarray) -> np.ndarray:
+    """``(len(rounds),)`` the slots per device (``engine.queue_size``) each round's lanes
+    ran with in the run: its part (``chunk_size`` rounds) times the ``group`` variants
+    sharing one planner, dealt over the run's devices (metadata ``device_count``)."""
+    from jaxcr import engine
+
+    conf = res.config
+    chunk = int(conf.chunk_size)
+    devices = int(res.metadata.get("device_count") or 1)
+    cap = conf.engine.slots or engine.default_slots(res.metadata.get("backend", "cpu"))
+    part_len = np.minimum(chunk, n_rounds - (rounds // chunk) * chunk)
+    return np.array([min(cap, _pow2(math.ceil(n * group / devices))) for n in part_len])
+
+
+def replan(res, rounds: np.ndarray) -> pd.DataFrame:
+    """trajectories.parquet rows of ``rounds`` for every variant of ``res`` (a
+    ``results.Results``), re-planned with the run's own variants
+    (``runner.record_trajectories``, at most ``config.MAX_TRAJECTORY_ROUNDS`` rounds a
+    call).
+
+    The last bits of a plan depend on how many lanes its batch computes at once (the
+    slots), so each round is re-planned with the slots it had in the run: the engine's
+    ``slots`` set to that number, and the batch padded with other rounds of the run
+    (planned, then dropped) until its queue holds that many lanes."""
+    import jax
+
+    from jaxcr import config as cfg
+    from jaxcr import runner, runtime
+
+    rounds = np.asarray(rounds, np.int64)
+    frames = []
+    with runtime.scope(res.config.precision):
+        base = cfg.resolve(res.config)
+        n_total = base.n_rounds
+        devices = jax.device_count()
+        variants = tuple(res.variants.values())
+        for group in runner.group_variants(variants):
+            names = [variants[i].name for i in group]
+            slots = run_slots(res, n_total, len(group), rounds)
+            for s in np.unique(slots):
+                todo = list(rounds[slots == s])
+                while todo:
+                    part = todo[:cfg.MAX_TRAJECTORY_ROUNDS]
+                    todo = todo[len(part):]
+                    taken = set(part)
+                    spare = (r for r in range(n_total) if r not in taken)
+                    batch = list(part)
+                    while (len(batch) < min(n_total, cfg.MAX_TRAJECTORY_ROUNDS)
+                           and _pow2(math.ceil(len(batch) * len(group) / devices)) < s):
+                        batch.append(next(spare))
+                    data = res.config.model_dump(mode="python")
+                    data["trajectories"] = {"rounds": [int(r) for r in batch],
+                                            "variants": names}
+                    data["engine"] = {**data["engine"], "slots": int(s)}
+                    resolved = cfg.resolve(cfg.validate_data(data))
+                    # the variants exactly as the run had them (metadata), not as the
+                    # presets give them now
+                    resolved = dataclasses.replace(
+                        resolved, variants=tuple(variants[i] for i in group))
+                    t = runner.record_trajectories(resolved, res.runs)
+                    frames.append(t[t["round"].isin(part)])
+    return pd.concat(frames, ignore_index=True)
+
+
+def configure(folder: str | Path) -> None:
+    """Set JAX up as the run had it (a fresh process only: before JAX's backends start):
+    the run's ``XLA_FLAGS`` (its CPU device count and the no-FMA flag) unless the
+    environment sets some, then ``runtime.configure_engine`` of its config."""
+    import os
+
+    from jaxcr import results, runtime
+
+    meta = results.read_metadata(results.check_folder(folder))
+    conf = results.config_from_metadata(meta)
+    if meta.get("xla_flags") and not os.environ.get("XLA_FLAGS"):
+        os.environ["XLA_FLAGS"] = str(meta["xla_flags"])
+    runtime.configure_engine(conf.precision, conf.engine)
+
+
+def _target_length(row, default: float) -> float:
+    v = row.get("target_length", None)
+    return float(v) if v is not None and np.isfinite(v) else float(default)
+
+
+def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: float = 0.002,
+          tolerance: float = 0.001, out=None, q_tol: float = 0.0
+          ) -> tuple[pd.DataFrame, int]:
+    """Dense-check the first ``n_rounds`` rounds of every variant of a result folder.
+
+    Every checked round is re-planned (``replan``), recorded or not: a recording made
+    with other slots than the run's may differ from runs.parquet in the last bits.
+
+    Returns ``(per-plan frame, exit status)``; prints one line per variant on ``out``.
+    Raises ``RuntimeError`` if a plan's path does not end in runs.parquet's final
+    configuration (by more than ``q_tol`` rad in a joint; 0: bit for bit) after its
+    ``steps`` updates.
+    """
+    from jaxcr import results
+
+    out = sys.stdout if out is None else out
+    if n_rounds < 1:
+        raise ValueError(f"--rounds: expected >= 1, got {n_rounds}")
+    if substeps < 10:
+        raise ValueError(f"--substeps: expected >= 10, got {substeps}")
+    if not 0 < spacing <= 0.002:
+        raise ValueError(f"--spacing: expected in (0, 0.002] m, got {spacing}")
+    res = results.load(folder)
+    robot = res.robot
+    geom = Geometry(tuple(float(h) for h in robot.link_lengths), int(robot.n_segments),
+                    float(robot.r_cr))
+    qcols = results.q_columns(geom.n_segments)
+    runs = res.runs
+    rounds = np.sort(runs["round"].unique())[:n_rounds]
+    sel = runs[runs["round"].isin(rounds)]
+
+    traj = replan(res, rounds)
+    paths = {(str(v), int(r)): g.sort_values("step")[qcols].to_numpy(np.float64)
+             for (v, r), g in traj.groupby(["variant", "round"], sort=False)}
+
+    default_len = float(res.config.scenario.target_length)
+    rows = []
+    for _, row in sel.iterrows():
+        key = (str(row["variant"]), int(row["round"]))
+        if key not in paths:
+            raise RuntimeError(f"{key}: re-planning did not record this plan")
+        path = paths[key]
+        final = row[qcols].to_numpy(np.float64)
+        diff = float(np.max(np.abs(path[-1] - final)))
+        if not diff <= q_tol:
+            raise RuntimeError(f"variant {key[0]!r} round {key[1]}: the re-planned final q "
+                               f"differs from runs.parquet's by {diff:.3g} rad (max |dq|); "
+                               "the re-plan does not reproduce the run (has jaxcr changed "
+                               "since the run was made? --q-tol accepts small differences)")
+        if len(path) != int(row["steps"]) + 1:
+            raise RuntimeError(f"variant {key[0]!r} round {key[1]}: {len(path)} recorded "
+                               f"configurations, runs.parquet says {int(row['steps'])} steps")
+        centre = np.array([row["target_x"], row["target_y"], row["target_z"]], np.float64)
+        axis = axis_from_angle(float(row["axis_angle"]))
+        clr, where = dense_clearance(path, geom, centre, axis, float(row["r_tar"]),
+                                     _target_length(row, default_len), substeps, spacing)
+        pen = max(0.0, -clr)
+        flag = lambda col, test=bool: bool(test(row[col])) if col in row else None  # noqa: E731
+        rows.append({"variant": key[0], "round": key[1], "steps": int(row["steps"]),
+                     "penetration": pen, "clearance": clr, "worst_step": where,
+                     "swept_clearance": (float(row["swept_clearance"])
+                                         if "swept_clearance" in row else math.nan),
+                     "collision_free": flag("collision_free"),
+                     "swept_ok": flag("swept_clearance", lambda c: c >= 0),
+                     "collided": flag("collided"),
+                     "start_colliding": flag("start_clearance", lambda c: c < 0)})
+    df = pd.DataFrame(rows)
+
+    flags = [c for c in ("collision_free", "swept_ok") if df[c].notna().all()]
+    claimed = np.zeros(len(df), bool)
+    for c in flags:
+        claimed |= df[c].astype(bool).to_numpy()
+    colliding = np.zeros(len(df), bool)
+    if df["collided"].notna().all():
+        colliding |= df["collided"].astype(bool).to_numpy()
+    if "swept_ok" in flags:
+        colliding |= ~df["swept_ok"].astype(bool).to_numpy()
+    df["claimed"], df["reported_colliding"] = claimed, colliding
+
+    n_lk = sum(math.ceil(h / spacing - 1e-12) + 1 for h in geom.link_lengths) * geom.n_segments
+    print(f"dense check of {folder}: {len(rounds)} rounds per variant, {substeps} sub-steps per "
+          f"move, links sampled every <= {spacing * 1e3:g} mm ({n_lk} points per "
+          f"configuration), r_CR {geom.r_cr * 1e3:g} mm, tolerance {tolerance * 1e3:g} mm",
+          file=out)
+    bad_total = 0
+    for name in res.names:
+        d = df[df["variant"] == name]
+        if d.empty:
+            continue
+        parts = [f"{name}: checked {len(d)}"]
+        for c in flags:
+            label = "collision_free" if c == "collision_free" else "swept_clearance>=0"
+            m = d[c].astype(bool).to_numpy()
+            worst = d["penetration"][m].max() * 1e3 if m.any() else 0.0
+            over = int((d["penetration"][m] > tolerance).sum())
+            parts.append(f"{label} {int(m.sum())} (max dense penetration {worst:.3f} mm, "
+                         f"> {tolerance * 1e3:g} mm: {over})")
+        m = d["claimed"].to_numpy()
+        over = int((d["penetration"][m] > tolerance).sum())
+        bad_total += over
+        rc = d["reported_colliding"].to_numpy()
+        clean = int((d["penetration"][rc] <= 0).sum())
+        text = f"reported colliding {int(rc.sum())}"
+        if d["start_colliding"].notna().all():
+            starts = int((rc & d["start_colliding"].astype(bool).to_numpy()).sum())
+            text += f" ({starts} from a colliding start)"
+        parts.append(f"{text}, dense-clean of them {clean}")
+        parts.append(f"max dense penetration over all checked "
+                     f"{d['penetration'].max() * 1e3:.3f} mm")
+        if m.any():
+            parts.append(f"closest dense approach of the collision-free "
+                         f"{d['clearance'][m].min() * 1e3:.3f} mm")
+        if d["swept_clearance"].notna().all():
+            # swept_clearance is a lower bound on the clearance along the whole path
+            below = int((d["clearance"] < d["swept_clearance"] - 1e-9).sum())
+            parts.append(f"dense clearance below the swept bound: {below}")
+        print("; ".join(parts), file=out)
+        for _, r in d[m & (d["penetration"] > tolerance)].iterrows():
+            print(f"  VIOLATION {name} round {r['round']}: {r['penetration'] * 1e3:.3f} mm "
+                  f"between recorded configurations {r['worst_step']} and "
+                  f"{r['worst_step'] + 1}", file=out)
+    if not flags:
+        print("no collision-free flag (collision_free, swept_clearance) in runs.parquet: "
+              "nothing claimed", file=out)
+    return df, int(bad_total > 0)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("results_dir")
+    ap.add_argument("--rounds", type=int, default=200, help="first N rounds per variant")
+    ap.add_argument("--substeps", type=int, default=10, help="sub-steps per move (>= 10)")
+    ap.add_argument("--spacing", type=float, default=0.002, help="backbone sample spacing (m)")
+    ap.add_argument("--tolerance", type=float, default=0.001, help="allowed penetration (m)")
+    ap.add_argument("--q-tol", type=float, default=0.0,
+                    help="allowed |final q - runs.parquet's| of a re-plan (rad; 0: exact)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    try:
+        configure(args.results_dir)
+        _, status = check(args.results_dir, args.rounds, args.substeps, args.spacing,
+                          args.tolerance, q_tol=args.q_tol)
+    except RuntimeError as exc:
+        print(f"dense_check: FAILED: {exc}", file=sys.stderr)
+        return 3
+    except ValueError as exc:  # bad arguments, an unreadable result folder
+        ap.error(str(exc))
+    print(f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
