@@ -17,7 +17,7 @@ test is only *sufficient*: "reachable" proves a collision-free path; the others 
 "not certified by a straight path". A C0 that overlaps the target is never reachable.
 
 Targets: ``scenarios.box_targets(seed, range(n), r_tar)``, or with ``--resample``
-``scenarios.valid_box_targets`` with C0 (``scenario.invalid_starts: resample``: every
+``scenarios.box_targets`` with C0 as ``starts`` (``scenario.invalid_starts: resample``: every
 target clear of the arm at C0). With ``--planner`` (a result folder of
 ``jaxcr.experiment``) the targets and the start configurations are those of the run,
 rebuilt from its metadata (``runner.round_targets``: seed, r_tar, invalid_starts, C0
@@ -95,7 +95,7 @@ def main() -> None:
     ap.add_argument("--r-tar", type=float, default=None, help="default 0.12, or the run's")
     ap.add_argument("--resample", action="store_true",
                     help="draw the targets as scenario.invalid_starts: resample does "
-                         "(scenarios.valid_box_targets with C0); with --planner the run decides")
+                         "(scenarios.box_targets with C0 as starts); with --planner the run decides")
     ap.add_argument("--planner", help="result folder of a planner run on the same targets")
     ap.add_argument("--variant", default="with_posture", help="its variant to compare")
     ap.add_argument("--lanes", type=int, default=3200, help="(target, start) lanes per batch")
@@ -146,8 +146,8 @@ def main() -> None:
         r_tar = 0.12 if a.r_tar is None else a.r_tar
         c0 = np.tile(np.asarray(variant_c0, np.float64), (a.n, 1))
         if a.resample:
-            ts = scenarios.valid_box_targets(seed, rounds, robot, c0, r_tar=r_tar)
-            how = "valid_box_targets with C0 (invalid_starts: resample)"
+            ts = scenarios.box_targets(seed, rounds, r_tar=r_tar, robot=robot, starts=c0)
+            how = "box_targets with C0 (invalid_starts: resample)"
         else:
             ts = scenarios.box_targets(seed, rounds, r_tar=r_tar)
             how = "box_targets (invalid_starts: keep)"

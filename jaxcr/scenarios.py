@@ -26,7 +26,7 @@ its target bit for bit; attempt ``k >= 1`` draws the same distribution from
 ``fold_in(fold_in(round key, 2), k)`` (salt 1 is the start perturbation's). So a
 round's target depends on (seed, round, its starts, robot, scenario) only, never on the
 batch, the chunking or the other rounds; ``TargetSet.rejected`` counts the draws it
-rejected (``valid_box_targets``; at most ``MAX_DRAWS`` attempts, then a ``ConfigError``).
+rejected (``box_targets`` with ``starts``; at most ``MAX_DRAWS`` attempts, then a ``ConfigError``).
 """
 
 from __future__ import annotations
@@ -186,20 +186,41 @@ def box_targets(
     z=BOX["z"],
     axis_angle=AXIS_ANGLE,
     dtype=np.float64,
+    robot: Robot | None = None,
+    starts=None,
+    max_draws: int = MAX_DRAWS,
 ) -> TargetSet:
-    """The Table 3 Monte Carlo: position uniform in the box, axis angle uniform.
+    """The Table 3 Monte Carlo: position uniform in the box, axis angle uniform; with
+    ``starts``, only targets clear of the arm (``invalid_starts: resample``).
 
     Args:
       seed: experiment seed. rounds: ``(R,)`` round indices (any subset, any order).
+      robot, starts: ``None`` keeps every draw (``invalid_starts: keep``); else
+        ``starts`` is ``(V, R, 2S)`` (or ``(R, 2S)``), each variant's start configuration
+        of each round in the order of ``rounds``, and a round whose draw overlaps the arm
+        (``start_clearance < 0``) is drawn again, attempt ``k`` from
+        ``draw_uniforms(..., attempt=k)``, until it clears; ``rejected`` counts its
+        rejected draws (0: the first draw, bit for bit).
+      max_draws: attempts per round before a ``ConfigError`` naming
+        ``scenario.invalid_starts`` and the round.
+
+    Every attempt draws and tests all ``R`` rounds (one batch shape: one compile of each
+    program); only rounds still pending take the new draw, and the loop stops as soon as
+    none is, so a round's target depends on (seed, round, its starts) only.
     """
     rounds = np.asarray(rounds, dtype=np.int64)
-    draw = _box_draw(round_uniforms(seed, rounds, 4), x, y, z, axis_angle)
+    rejected = np.zeros(len(rounds), np.int64)
+    if starts is None:
+        draw = _box_draw(round_uniforms(seed, rounds, 4), x, y, z, axis_angle)
+    else:
+        draw = _resample(seed, rounds, robot, starts, r_tar, length, (x, y, z, axis_angle),
+                         rejected, max_draws)
     return TargetSet(
         targets=_targets(draw[:, :3], draw[:, 3], r_tar, length, dtype),
         round=rounds,
         axis_angle=draw[:, 3],
         label=np.full(rounds.shape, "", dtype=object),
-        rejected=np.zeros(rounds.shape, np.int64),
+        rejected=rejected,
     )
 
 
@@ -238,48 +259,20 @@ def start_clearance(robot: Robot, targets: Target, starts) -> np.ndarray:
     return np.asarray(c, np.float64)[:n].reshape(n_v, n_r).min(axis=0)
 
 
-def valid_box_targets(
-    seed: int,
-    rounds,
-    robot: Robot,
-    starts,
-    r_tar: float = 0.12,
-    length: float = TARGET_LENGTH,
-    x=BOX["x"],
-    y=BOX["y"],
-    z=BOX["z"],
-    axis_angle=AXIS_ANGLE,
-    dtype=np.float64,
-    max_draws: int = MAX_DRAWS,
-) -> TargetSet:
-    """``box_targets`` with every target clear of the arm at its round's starts
-    (``invalid_starts: resample``, module docstring): a round whose draw overlaps
-    (``start_clearance < 0``) is drawn again, attempt ``k`` from ``draw_uniforms(...,
-    attempt=k)``, until it clears; ``rejected`` counts its rejected draws (0: the
-    ``box_targets`` draw, bit for bit).
-
-    Args:
-      starts: ``(V, R, 2S)`` (or ``(R, 2S)``) each variant's start configuration of each
-        round, in the order of ``rounds``.
-      max_draws: attempts per round before a ``ConfigError`` naming
-        ``scenario.invalid_starts`` and the round.
-
-    Every attempt draws and tests all ``R`` rounds (one batch shape: one compile of each
-    program); only rounds still pending take the new draw, and the loop stops as soon as
-    none is, so a round's target depends on (seed, round, its starts) only.
-    """
-    rounds = np.asarray(rounds, dtype=np.int64)
+def _resample(seed, rounds, robot, starts, r_tar, length, ranges, rejected,
+              max_draws) -> np.ndarray:
+    """``(R, 4)`` the first draw of each round clear of the arm at its ``starts``
+    (``box_targets``); fills ``rejected`` in place."""
     starts = np.asarray(starts, np.float64)
     starts = starts[None] if starts.ndim == 2 else starts
     if starts.shape[1] != len(rounds):
         raise ValueError(f"starts: expected (V, {len(rounds)}, 2S), got {starts.shape}")
     draw = np.zeros((len(rounds), 4))
-    rejected = np.zeros(len(rounds), np.int64)
     pending = np.ones(len(rounds), bool)
     for attempt in range(max_draws):
         if not pending.any():
             break
-        d = _box_draw(draw_uniforms(seed, rounds, 4, attempt), x, y, z, axis_angle)
+        d = _box_draw(draw_uniforms(seed, rounds, 4, attempt), *ranges)
         trial = _targets(d[:, :3], d[:, 3], r_tar, length, np.float64)
         ok = pending & (start_clearance(robot, trial, starts) >= 0)
         draw[ok] = d[ok]
@@ -291,13 +284,8 @@ def valid_box_targets(
                           f"resample: round {r} found no target clear of its start "
                           f"configuration in {max_draws} draws (the box lies on the arm?); "
                           "use keep or another box")
-    return TargetSet(
-        targets=_targets(draw[:, :3], draw[:, 3], r_tar, length, dtype),
-        round=rounds,
-        axis_angle=draw[:, 3],
-        label=np.full(rounds.shape, "", dtype=object),
-        rejected=rejected,
-    )
+    return draw
+
 
 
 def table2_targets(r_tar: float = 0.12, length: float = TARGET_LENGTH,
@@ -480,7 +468,7 @@ def targets(spec: Spec, robot: Robot, seed: int, rounds, dtype=np.float64,
 
     ``box`` draws each round from its own key; with ``invalid_starts: resample`` it redraws
     the rounds whose target overlaps the arm at any of their ``starts`` (``(V, R, 2S)``,
-    required then: ``valid_box_targets``). The fixed kinds (``table2``, ``planar``,
+    required then: ``box_targets``). The fixed kinds (``table2``, ``planar``,
     ``grid``) index their targets by round (round ``k`` is the k-th target).
     """
     rounds = np.asarray(rounds, dtype=np.int64)
@@ -490,9 +478,8 @@ def targets(spec: Spec, robot: Robot, seed: int, rounds, dtype=np.float64,
             if starts is None:
                 raise ValueError("scenarios.targets: invalid_starts resample needs the "
                                  "rounds' start configurations (runner.round_targets)")
-            return valid_box_targets(seed, rounds, robot, starts, spec.r_tar,
-                                     spec.target_length, box.x, box.y, box.z,
-                                     spec.axis_angle, dtype)
+            return box_targets(seed, rounds, spec.r_tar, spec.target_length, box.x, box.y,
+                               box.z, spec.axis_angle, dtype, robot=robot, starts=starts)
         return box_targets(seed, rounds, spec.r_tar, spec.target_length,
                            box.x, box.y, box.z, spec.axis_angle, dtype)
     if spec.kind == "table2":

@@ -108,25 +108,25 @@ def test_self_pairs_skip_links_sharing_a_joint():
     assert float(contact.self_clearance(ROBOT, kinematics.forward(ROBOT, folded))) < 0
 
 
+@jax.jit
 def _dense_points(q):
-    """Backbone points every <= 2 mm along every link, ``(..., P, 3)``."""
+    """Backbone points every <= 2 mm along every link, ``(..., L, 66, 3)``."""
     v = contact.backbone(ROBOT, kinematics.forward(ROBOT, jnp.asarray(q)))
     s = jnp.linspace(0.0, 1.0, 66)
     return (v[..., :-1, None, :] + s[:, None] * (v[..., 1:, None, :] - v[..., :-1, None, :]))
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_motion_bound_bounds_every_point_on_the_path(seed):
-    rng = np.random.default_rng(seed)
-    q0 = rng.uniform(-0.8, 0.8, (20, ROBOT.n_q))
-    dq = rng.uniform(-0.1, 0.1, (20, ROBOT.n_q))
+def test_motion_bound_bounds_every_point_on_the_path():
+    rng = np.random.default_rng(0)
+    q0 = rng.uniform(-0.8, 0.8, (60, ROBOT.n_q))
+    dq = rng.uniform(-0.1, 0.1, (60, ROBOT.n_q))
     kin0 = kinematics.forward(ROBOT, jnp.asarray(q0))
     bound = np.asarray(contact.motion_bound(ROBOT, kin0, jnp.asarray(dq)))  # (20, L)
-    start = np.asarray(_dense_points(q0))
+    start = np.asarray(_dense_points(jnp.asarray(q0)))
     moved = np.zeros(start.shape[:-1])
     for s in np.linspace(0, 1, 41)[1:]:
-        moved = np.maximum(moved, np.linalg.norm(np.asarray(_dense_points(q0 + s * dq)) - start,
-                                                 axis=-1))
+        moved = np.maximum(moved, np.linalg.norm(
+            np.asarray(_dense_points(jnp.asarray(q0 + s * dq))) - start, axis=-1))
     assert np.all(moved.max(-1) <= bound + 1e-12)
     moving = bound > 0  # the first link never moves
     assert np.median(moved.max(-1)[moving] / bound[moving]) > 0.2  # not a vacuous bound
@@ -147,7 +147,7 @@ def test_swept_clearance_bounds_the_dense_path():
                                                                             jnp.asarray(dq))))
     dense = np.full(30, np.inf)
     for s in np.linspace(0, 1, 51):
-        pts = np.asarray(_dense_points(q0 + s * dq)).reshape(30, -1, 3)
+        pts = np.asarray(_dense_points(jnp.asarray(q0 + s * dq))).reshape(30, -1, 3)
         sdf = _np_cylinder_sdf(pts, np.asarray(t.centre)[:, None], np.asarray(t.axis)[:, None],
                                np.asarray(t.radius)[:, None, None][..., 0], 0.25)
         dense = np.minimum(dense, sdf.min(-1) - ROBOT.r_cr)

@@ -199,7 +199,7 @@ def test_resample_rejects_about_the_start_collision_rate():
     targets (22.3 % of seed 0's first 1000 draws)."""
     robot, rounds = Robot(), np.arange(1000)
     starts = scenarios.start_configurations(scenarios.C0_SPATIAL, 0, rounds)
-    ts = scenarios.valid_box_targets(0, rounds, robot, starts, 0.12, 0.5)
+    ts = scenarios.box_targets(0, rounds, 0.12, 0.5, robot=robot, starts=starts)
     assert 0.17 < np.mean(ts.rejected > 0) < 0.28
     draws = len(rounds) + ts.rejected.sum()  # every draw is rejected with the same chance
     assert 0.17 < ts.rejected.sum() / draws < 0.28
@@ -230,7 +230,7 @@ def test_resample_gives_up_with_a_one_line_error():
     starts = scenarios.start_configurations(scenarios.C0_SPATIAL, 0, rounds)
     on_the_arm = {"x": (0.0, 0.02), "y": (-0.02, 0.02), "z": (0.2, 0.3)}
     with pytest.raises(ConfigError, match=r"scenario.invalid_starts: .*round 0 .* 5 draws"):
-        scenarios.valid_box_targets(0, rounds, Robot(), starts, **on_the_arm, max_draws=5)
+        scenarios.box_targets(0, rounds, **on_the_arm, robot=Robot(), starts=starts, max_draws=5)
 
 
 def test_redraws_come_from_their_own_salted_keys():
