@@ -152,22 +152,41 @@ def perp_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e_u, e_v
 
 
-def _cylinder_mesh(centre, axis, radius, length, n_theta=40):
+def _revolution_mesh(centre, axis, rho, a, n_theta=40):
+    """A surface of revolution about ``axis`` through ``centre`` with the profile
+    ``(rho, a)`` (radius and axial coordinate per profile point), as x, y, z grids."""
     e_u, e_v = perp_basis(axis)
     th = np.linspace(0.0, 2 * np.pi, n_theta)
-    s = np.array([-length / 2, length / 2])
-    pts = (centre[None, None, :] + s[:, None, None] * axis[None, None, :]
-           + radius * (np.cos(th)[None, :, None] * e_u + np.sin(th)[None, :, None] * e_v))
+    pts = (centre[None, None, :] + np.asarray(a)[:, None, None] * axis[None, None, :]
+           + np.asarray(rho)[:, None, None] * (np.cos(th)[None, :, None] * e_u
+                                               + np.sin(th)[None, :, None] * e_v))
     return pts[..., 0], pts[..., 1], pts[..., 2]
 
 
+def expanded_profile(radius: float, length: float, r_cr: float, n_rim: int = 8):
+    """``(rho, a)`` profile of the set of points within ``r_cr`` of the solid cylinder
+    (what a link's backbone may not enter, ``contact.point_clearance``): the side at
+    radius ``radius + r_cr``, quarter-circle rims, and the end faces moved out by
+    ``r_cr``."""
+    phi = np.linspace(0.0, np.pi / 2, n_rim)
+    rim_rho = radius + r_cr * np.cos(phi)
+    rim_a = length / 2 + r_cr * np.sin(phi)
+    rho = np.concatenate([[0.0], rim_rho[::-1], rim_rho, [0.0]])
+    a = np.concatenate([[-length / 2 - r_cr], -rim_a[::-1], rim_a, [length / 2 + r_cr]])
+    return rho, a
+
+
 def draw_target_3d(ax, target, r_cr: float) -> np.ndarray:
-    """Expanded (light grey) and true (dark grey) cylinders and the red axis; returns
-    points spanning the drawing (for the axis limits)."""
+    """The expanded target (light grey: every point within r_CR of the solid cylinder,
+    end faces and rounded rims included, as the contact model has it), the true solid
+    cylinder (dark grey) and the red axis; returns points spanning the drawing (for the
+    axis limits)."""
     centre, axis, radius, length = target_arrays(target)
     span = []
-    for rad, colour, alpha in ((radius + r_cr, EXPANDED_GREY, 0.22), (radius, TRUE_GREY, 0.45)):
-        x, y, z = _cylinder_mesh(centre, axis, rad, length)
+    profiles = (expanded_profile(radius, length, r_cr),
+                ([radius, radius], [-length / 2, length / 2]))
+    for (rho, a), colour, alpha in zip(profiles, (EXPANDED_GREY, TRUE_GREY), (0.22, 0.45)):
+        x, y, z = _revolution_mesh(centre, axis, rho, a)
         ax.plot_surface(x, y, z, color=colour, alpha=alpha, linewidth=0, shade=False)
         span.append(np.stack([x, y, z], -1).reshape(-1, 3))
     ends = np.stack([centre - 0.6 * length * axis, centre + 0.6 * length * axis])
