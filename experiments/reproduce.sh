@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Every number and figure in README.md and docs/MODEL.md, regenerated from scratch.
 # Run from the repository root:
-#     bash experiments/reproduce.sh            # everything (about 40 minutes on 2 CPU cores)
+#     bash experiments/reproduce.sh            # everything (about 90 minutes on 2 CPU cores)
 #     bash experiments/reproduce.sh paper      # only the paper's tables (about 10 minutes)
-#     bash experiments/reproduce.sh beyond     # only "Beyond the paper" (about 30 minutes)
+#     bash experiments/reproduce.sh beyond     # only "Beyond the paper" (over an hour)
 #     bash experiments/reproduce.sh tune       # only "Tuning" (about 30 minutes; not in "all")
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -83,9 +83,13 @@ done
 python experiments/tune_report.py results/tune_paper_best results/tune_paper_best_with_posture \
   results/tune_physical
 cat results/tune_enveloping/evaluation.md
-for s in 1 2; do run table3_enveloping_tuned_s$s configs/table3_enveloping_tuned.yaml --set seed=$s; done
-python experiments/beyond_table.py results/tune_enveloping/evaluation/tuned \
-  results/table3_enveloping_tuned_s1 results/table3_enveloping_tuned_s2
+for s in 0 1 2; do run table3_enveloping_tuned_s$s configs/table3_enveloping_tuned.yaml --set seed=$s; done
+for s in 0 1; do
+  run table3_enveloping_tuned_r016_s$s configs/table3_enveloping_tuned.yaml --set seed=$s --set scenario.r_tar=0.16
+done
+python experiments/beyond_table.py results/table3_enveloping_tuned_s0 \
+  results/table3_enveloping_tuned_s1 results/table3_enveloping_tuned_s2 \
+  results/table3_enveloping_tuned_r016_s0 results/table3_enveloping_tuned_r016_s1
 python experiments/bptt_gradients.py
 # CMA-ES against PGPE (needs pip install -e '.[cmaes]')
 python experiments/cmaes_compare.py configs/tune_paper_best_with_posture.yaml \
