@@ -4,7 +4,8 @@ configuration is from caging the target, and the joint increments that descend i
 The paper's planner stops on the gap test of eq. (24) alone. ``metrics.encircled`` asks
 more: no contact with the solid target or the arm itself, and the target's sideways
 escape blocked. This module writes smooth stand-ins of those conditions (the gap, the
-enveloping angle, the plane offset, the clearance, the posture) as hinge residuals (zero once the condition holds with a small margin), so
+enveloping angle, the plane offset, the clearance, the posture) as hinge residuals
+(zero once the condition holds with a small margin), so
 ``U(q) = 1/2 |r(q)|^2`` is zero exactly on a band of caging configurations, and gives
 the two ways ``Options.objective`` descends it: the gradient ``-dU/dq`` (``hinge``) and
 the damped Gauss-Newton step (``lm``). ``stop_test`` is the matching stop rule.

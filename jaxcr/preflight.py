@@ -19,8 +19,9 @@ would cost. Each refuses with a ``ConfigError`` naming the field to change.
     ``slide``/``backtrack``, nor the joint-limit clip hides it (``physics`` does not
     return its increment; this reads it off ``physics`` itself rather than a copy of
     its arithmetic). Such a step does not integrate eq. (35); it throws the arm from
-    limit to limit (docs/MODEL.md, "Step length"). ``max_joint_step`` enters as before: a cap at or below ``2 q_max`` keeps
-    every first step within the range, whatever ``dt``.
+    limit to limit (docs/MODEL.md, "Step length"). ``max_joint_step`` enters as before:
+    a cap at or below ``2 q_max`` keeps every first step within the range, whatever
+    ``dt``.
   - a planner whose first step is non-finite at *every* probe (``planner.physics(...).q``
     or the observed gap not finite: each lane would stop at step 0 with status
     ``non_finite``) is refused, naming the field most likely responsible: ``dt`` when it
