@@ -1,5 +1,15 @@
-"""One-line, user-facing error messages: ``ConfigError`` and the rendering of pydantic
+"""One-line, user-facing errors: every class of them and the rendering of pydantic
 validation errors as ``path: what was expected, got value``.
+
+Every error a user can cause is a ``UserError``: its ``str()`` is one line, and the
+command-line tools print it as ``error: <line>`` and exit with status 2. The kinds:
+
+* ``ConfigError``: a bad config, ``--set`` or command-line value (``jaxcr.config``);
+* ``OutDirError``: an output folder that cannot hold the run (``jaxcr.storage``);
+* ``ResultsError``: a result folder or file that cannot be read as its contract says
+  (``jaxcr.results``);
+* ``MergeError``: a sharded folder that cannot be merged (``jaxcr.shards``);
+* ``BackendError``: Ray missing or its cluster unreachable (``jaxcr.distributed``).
 
 No jax import: the command-line tools report a bad input before loading anything heavy.
 """
@@ -15,7 +25,11 @@ from typing import Annotated, Any, Iterable
 from pydantic import BaseModel
 
 
-class ConfigError(ValueError):
+class UserError(ValueError):
+    """An error the user caused and can fix; ``str()`` is one line (exit status 2)."""
+
+
+class ConfigError(UserError):
     """A bad config, override or command-line value; ``str()`` is one line for the user.
 
     Attributes:
@@ -26,6 +40,22 @@ class ConfigError(ValueError):
     def __init__(self, path: str, message: str):
         self.path, self.message = path, message
         super().__init__(f"{path}: {message}" if path else message)
+
+
+class OutDirError(UserError):
+    """The output directory cannot be used for this run (one line for the user)."""
+
+
+class ResultsError(UserError):
+    """A result folder or file that cannot be read as its contract says (one line)."""
+
+
+class MergeError(UserError):
+    """A sharded folder that cannot be merged (one line for the user)."""
+
+
+class BackendError(UserError):
+    """Ray is missing or the cluster cannot be reached (one line for the user)."""
 
 
 def show(value: Any) -> str:
