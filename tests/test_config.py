@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from jaxcr import config as cfg
-from jaxcr import presets
+from jaxcr import presets, scenarios
 from jaxcr.params import CHOICES, PAPER_CHOICES, Options, Params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ def error_of(path: Path, overrides: list[str] = ()) -> str:
 
 @pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_shipped_configs_load_and_resolve(path):
-    if "tune" in cfg.read_raw(path):  # a tuner config: jaxcr.tune's model
+    if "tune" in cfg.read_mapping(path):  # a tuner config: jaxcr.tune's model
         from jaxcr.tune import TuneConfig
 
         resolved = cfg.resolve(cfg.parse(path, model=TuneConfig))
@@ -277,7 +277,7 @@ def test_grid_scenario_counts_its_points(tmp_path):
         "scenario: {kind: box, r_tar: 0.12}",
         "scenario: {kind: grid, r_tar: 0.12, grid: {x: 3, y: 2, z: 2, axis_angle: 2}}"))
     resolved = cfg.load(path)
-    assert resolved.n_rounds == 3 * 2 * 2 * 2 and resolved.c0 == cfg.scenarios.C0_SPATIAL
+    assert resolved.n_rounds == 3 * 2 * 2 * 2 and resolved.c0 == scenarios.C0_SPATIAL
     assert "rounds: expected 24 (scenario.kind grid has 24 fixed targets)" in error_of(
         path, ["rounds=8"])
     assert "scenario.grid.x: expected a value > 0, got 0" in error_of(path, ["scenario.grid.x=0"])
@@ -286,7 +286,7 @@ def test_grid_scenario_counts_its_points(tmp_path):
 def test_a_variant_may_start_from_its_own_c0(tmp_path):
     own = [0.0, 0.1, 0.0, 0.1, 0.0, 0.1, 0.0, 0.1]
     resolved = cfg.load(write(tmp_path, SMALL), [f"variants.1.c0={own}"])
-    assert resolved.variants[0].c0 == resolved.c0 == cfg.scenarios.C0_SPATIAL
+    assert resolved.variants[0].c0 == resolved.c0 == scenarios.C0_SPATIAL
     assert resolved.variants[1].c0 == tuple(own)
     assert resolved.variants[1].to_dict()["c0"] == own
     assert resolved.digest != cfg.load(write(tmp_path, SMALL)).digest

@@ -1,0 +1,314 @@
+"""The models of a config file (pydantic): its keys, types, ranges and defaults.
+
+``parse`` reads a file (``yamlfile``), applies ``--set`` overrides and type-checks it as
+a ``Config`` (no cross-field checks, no jax arrays); ``jaxcr.config.resolve`` takes it
+from there. Every error is one ``ConfigError`` line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+
+from jaxcr import presets, scenarios
+from jaxcr.config.yamlfile import parse_yaml, read_mapping
+from jaxcr.errors import ConfigError, pydantic_message, show
+from jaxcr.params import CHOICES, Options, Params
+
+
+
+class Strict(BaseModel):
+    """The base of every config model: unknown keys refused, frozen, strict types."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Range = Annotated[list[Finite], Field(min_length=2, max_length=2)]
+PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+PosInt = Annotated[int, Field(gt=0)]
+
+
+class Box(Strict):
+    """Table 3 sampling box for the target centre (m), each ``[min, max]``."""
+
+    x: Range = list(scenarios.BOX["x"])
+    y: Range = list(scenarios.BOX["y"])
+    z: Range = list(scenarios.BOX["z"])
+
+
+#: The most targets a ``grid`` scenario may have (use ``box`` for large Monte Carlos).
+MAX_GRID_POINTS = 100_000
+
+
+class Grid(Strict):
+    """Points per axis of the ``grid`` scenario (``scenarios.grid_targets``): centres on
+    an ``x x y x z`` grid over ``box`` (ends included; 1 = the middle), each with
+    ``axis_angle`` angles over ``scenario.axis_angle``."""
+
+    x: PosInt = scenarios.GRID["x"]
+    y: PosInt = scenarios.GRID["y"]
+    z: PosInt = scenarios.GRID["z"]
+    axis_angle: PosInt = scenarios.GRID["axis_angle"]
+
+
+class Scenario(Strict):
+    """Which targets the rounds plan for (kinds and defaults: ``jaxcr.scenarios``).
+
+    ``invalid_starts``: what a ``box`` draw whose solid target overlaps the arm at the
+    round's start (``contact.clearance < 0`` at any variant's start configuration) becomes:
+    ``keep`` (default; the paper's Monte Carlo, every draw planned as drawn) or
+    ``resample`` (drawn again, reproducibly from the round's key, until it clears every
+    variant's start; ``scenarios.TargetSet.rejected`` counts the rejected draws). ``resample`` is for
+    ``kind: box`` only (the fixed kinds' targets cannot be redrawn), and the paper's values
+    are then not shown beside ours (``paper_applies``).
+    """
+
+    kind: scenarios.Kind = "box"
+    r_tar: PosFloat = 0.12
+    target_length: PosFloat = scenarios.TARGET_LENGTH
+    box: Box = Box()
+    axis_angle: Range = list(scenarios.AXIS_ANGLE)
+    delivery_bends: Annotated[list[Finite], Field(min_length=1)] = list(scenarios.DELIVERY_BENDS)
+    grid: Grid = Grid()
+    invalid_starts: scenarios.InvalidStarts = "keep"
+
+
+class RobotOverrides(Strict):
+    """Overrides of ``jaxcr.robot.Robot``'s numeric fields (m, rad)."""
+
+    q_max: Optional[PosFloat] = None
+    r_cr: Optional[PosFloat] = None
+    cable_hole_radius: Optional[PosFloat] = None
+    disk_spacing: Optional[PosFloat] = None
+
+
+def _options_model() -> type[BaseModel]:
+    """Overrides of ``Options``: one optional field per choice in ``CHOICES`` (values
+    from the ``Literal`` types) plus the positive integers; ``n_grasp`` is computed."""
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(Options):
+        if f.name == "n_grasp":
+            continue
+        if f.name in CHOICES:
+            fields[f.name] = (Optional[Literal[CHOICES[f.name]]], None)  # type: ignore[valid-type]
+        else:
+            fields[f.name] = (Optional[PosInt], None)
+    return create_model("OptionsOverrides", __base__=Strict, **fields)
+
+
+def _params_model() -> type[BaseModel]:
+    """Overrides of ``Params``: gains ``k_*`` >= 0, everything else > 0 and finite
+    except ``max_joint_step``, which may be ``.inf`` (no cap)."""
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(Params):
+        if f.name.startswith("k_"):
+            tp = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+        elif f.name == "max_joint_step":
+            tp = Annotated[float, Field(gt=0, allow_inf_nan=True)]
+        else:
+            tp = PosFloat
+        fields[f.name] = (Optional[tp], None)
+    return create_model("ParamsOverrides", __base__=Strict, **fields)
+
+
+OptionsOverrides = _options_model()
+ParamsOverrides = _params_model()
+PresetName = Literal[tuple(presets.PRESETS)]  # type: ignore[valid-type]
+
+
+class Variant(Strict):
+    """One planner variant, layered on top of the top-level preset/options/params."""
+
+    name: Annotated[str, Field(min_length=1)]
+    preset: Optional[PresetName] = None
+    options: OptionsOverrides = OptionsOverrides()
+    params: ParamsOverrides = ParamsOverrides()
+    c0: Optional[list[Finite]] = None
+
+
+class Engine(Strict):
+    """Scheduling (``jaxcr.engine.Settings``), devices, the compilation cache, CPU code.
+
+    ``slots`` (lanes computed at once per device; ``null``: ``engine.default_slots``),
+    ``chunk_steps`` (steps between refills) and ``cpu_devices`` change speed only. ``cpu_fma: false`` (default) compiles CPU code
+    without fused multiply-add (``runtime.disable_cpu_fma``), so every round is bitwise the
+    same however it is batched. ``cpu_devices``: JAX devices on a CPU host (``null``: one
+    per core, ``runtime.default_cpu_devices``). ``compilation_cache``: keep compiled
+    programs between runs in ``compilation_cache_dir`` (``null``: the user cache folder,
+    ``runtime.default_cache_dir``); ``JAXCR_COMPILATION_CACHE`` overrides both (``0`` off,
+    or a folder). ``bucket_factor`` is ignored (the bucketed engine it tuned is gone; the
+    key stays so older result folders still load).
+    """
+
+    slots: Optional[PosInt] = None
+    chunk_steps: PosInt = 8
+    cpu_devices: Optional[PosInt] = None
+    compilation_cache: bool = True
+    compilation_cache_dir: Optional[str] = None
+    bucket_factor: Optional[Annotated[int, Field(ge=2)]] = None
+    cpu_fma: bool = False
+
+
+#: At most this many recorded rounds per config (memory bound, see ``Trajectories``).
+MAX_TRAJECTORY_ROUNDS = 256
+
+
+class Trajectories(Strict):
+    """Rounds (and variants; empty = all) recorded step by step; no rounds = off.
+
+    Memory: ``(max_steps + 1) x (2 n_segments + 7)`` numbers per recorded (variant, round)
+    -- 60 kB in float64 for the paper's robot and 500 steps -- so at most
+    ``MAX_TRAJECTORY_ROUNDS`` = 256 rounds (15 MB per variant) may be recorded.
+    """
+
+    rounds: Annotated[list[Annotated[int, Field(ge=0)]], Field(max_length=MAX_TRAJECTORY_ROUNDS)] = []
+    variants: list[str] = []
+
+
+class Limits(Strict):
+    """What a run may cost before it is refused (``jaxcr.preflight``).
+
+    ``memory_gib``: the largest estimated memory (GiB) a run may need; the estimate is
+    the rows held when the parts are joined plus one part's lanes (``preflight.estimate``).
+    Raise it to run larger experiments on a larger machine.
+    """
+
+    memory_gib: PosFloat = 4.0
+
+
+class Distributed(Strict):
+    """How ``--backend ray`` spreads a run's shards (``jaxcr.distributed``); where a run
+    is computed does not change its rows, so this is not part of the digest.
+
+    ``shards``: how many shards (default: the Ray cluster's CPUs / ``cpus_per_shard``, at
+    most the number of parts); ``cpus_per_shard``, ``gpus_per_shard``: the Ray resources
+    each shard's task asks for (one JAX process per task); ``retries``: how often a failed
+    shard task is started again (it resumes from its finished parts). ``python -m
+    jaxcr.tune --backend ray`` starts ``shards`` actors (default as above, at most the
+    population + 1), each with these resources, that plan the population every iteration.
+    """
+
+    shards: Optional[Annotated[int, Field(gt=0, le=9999)]] = None
+    cpus_per_shard: PosFloat = 1.0
+    gpus_per_shard: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    retries: Annotated[int, Field(ge=0)] = 2
+
+
+class PaperRef(Strict):
+    """The paper's numbers for one variant (Table 3), shown beside ours."""
+
+    success_rate: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    axis_error: Optional[Finite] = None
+    steps: Optional[Finite] = None
+
+
+class Config(Strict):
+    """A type-checked experiment config (see the module docstring); ``resolve`` it."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$")] = "experiment"
+    seed: Annotated[int, Field(ge=0, lt=2**31)] = 0
+    rounds: Optional[PosInt] = None
+    precision: Literal["auto", "float32", "float64"] = "auto"
+    chunk_size: PosInt = 250
+    scenario: Scenario = Scenario()
+    c0: Optional[list[Finite]] = None
+    c0_perturbation: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    robot: RobotOverrides = RobotOverrides()
+    preset: PresetName = "paper_best"
+    options: OptionsOverrides = OptionsOverrides()
+    params: ParamsOverrides = ParamsOverrides()
+    variants: Annotated[list[Variant], Field(min_length=1)] = [Variant(name="default")]
+    engine: Engine = Engine()
+    trajectories: Trajectories = Trajectories()
+    limits: Limits = Limits()
+    distributed: Distributed = Distributed()
+    paper: dict[str, PaperRef] = {}
+
+
+_SPECIAL_KEYS = {("options", "n_grasp"):
+                 "not settable: n_grasp is computed with grasping.n_grasp(robot, scenario.r_tar)"}
+
+
+def validate_data(data: dict, model: type[Config] = Config) -> Config:
+    """Raw dict -> ``model`` (``Config`` or a subclass: types, ranges, unknown keys);
+    ``ConfigError`` on the first error."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError("", pydantic_message(model, exc.errors()[0], _SPECIAL_KEYS)) from None
+
+
+# ------------------------------------------------------------------------------ --set
+
+
+def _set_path(data: dict, path: list[str], value: Any, text: str) -> None:
+    """Put ``value`` at ``path`` in nested dicts/lists ``data`` (creating dicts)."""
+    node: Any = data
+    for i, key in enumerate(path):
+        last = i == len(path) - 1
+        here = ".".join(path[:i]) or "the config"
+        if isinstance(node, list):
+            if not re.fullmatch(r"\d+", key):
+                raise ConfigError(
+                    "--set", f"{text!r}: expected a list index after {here}, got {key!r}"
+                )
+            idx = int(key)
+            if idx >= len(node):
+                raise ConfigError(
+                    "--set", f"{text!r}: index {idx} out of range ({here} has {len(node)} items)"
+                )
+            if last:
+                node[idx] = value
+            else:
+                node = node[idx]
+        elif isinstance(node, dict):
+            if last:
+                node[key] = value
+            else:
+                if node.get(key) is None:
+                    node[key] = {}
+                node = node[key]
+        else:
+            raise ConfigError(
+                "--set", f"{text!r}: {here} is not a mapping or list (it is {show(node)})"
+            )
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``--set a.b.c=value`` strings (YAML scalar/flow values) to raw config data."""
+    for text in overrides:
+        if "=" not in text:
+            raise ConfigError("--set", f"expected key.path=value, got {text!r}")
+        key, raw = text.split("=", 1)
+        path = key.strip().split(".")
+        if not key.strip() or any(not p.strip() for p in path):
+            raise ConfigError("--set", f"expected a non-empty dotted key path, got {text!r}")
+        value = parse_yaml(raw, f"--set {key}") if raw.strip() else None
+        _set_path(data, [p.strip() for p in path], value, text)
+    return data
+
+
+# ------------------------------------------------------------------------------ parsing
+
+
+def parse(path: str | Path, overrides: list[str] = (), model: type[Config] = Config) -> Config:
+    """Read, override and type-check a config as ``model`` (no cross-field checks,
+    creates no arrays)."""
+    data = read_mapping(path)
+    data.setdefault("name", Path(path).stem)
+    data = apply_overrides(data, list(overrides))
+    return validate_data(data, model)
+
+
+def variant_c0(config: Config, index: int) -> tuple[float, ...]:
+    """The start configuration of variant ``index`` (rad): the one rule every reader of a
+    config uses -- its own ``c0``, else the top-level ``c0``, else the scenario kind's C0
+    (``scenarios.default_c0``)."""
+    own = config.variants[index].c0
+    c0 = own if own is not None else config.c0
+    return tuple(c0) if c0 is not None else scenarios.default_c0(config.scenario.kind)

@@ -1,0 +1,297 @@
+"""Resolution: a type-checked ``Config`` checked across its fields -> one frozen ``Resolved``.
+
+``resolve`` checks ranges, names, joint limits and ``r_tar`` (eq. 23 and the feasible
+range) and builds every variant's ``Robot``/``Options``/``Params``/C0 in the order the
+package docstring gives, the round count, the precision and the digest: the one object
+the runner, the metadata and ``--resume`` use. ``paper_applies`` / ``paper_values`` say
+when the paper's Table 3 numbers compare with a run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel
+
+from jaxcr import grasping, presets, runtime, scenarios
+from jaxcr.config.models import MAX_GRID_POINTS, Config, PaperRef, parse, variant_c0
+from jaxcr.errors import ConfigError, show, suggest
+from jaxcr.params import Options, Params
+from jaxcr.robot import Robot
+
+
+
+@dataclasses.dataclass(frozen=True)
+class ResolvedVariant:
+    """One variant ready to plan: the jaxcr dataclasses used under ``jit``.
+
+    Attributes:
+      name: the variant's name.
+      robot: its ``Robot``. options: its ``Options`` (``n_grasp`` from eq. 23).
+      params: its ``Params`` (Python floats).
+      c0: its start configuration ``(2S,)`` (rad).
+    """
+
+    name: str
+    robot: Robot
+    options: Options
+    params: Params
+    c0: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able description (for metadata and the digest)."""
+        return {
+            "name": self.name,
+            "robot": _plain(dataclasses.asdict(self.robot)),
+            "options": _plain(dataclasses.asdict(self.options)),
+            "params": _plain(dataclasses.asdict(self.params)),
+            "c0": [float(q) for q in self.c0],
+        }
+
+
+def _plain(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _plain(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_plain(v) for v in d]
+    return float(d) if isinstance(d, float) else d
+
+
+@dataclasses.dataclass(frozen=True)
+class Resolved:
+    """A config checked across its fields and resolved, once: what a run uses.
+
+    Attributes:
+      config: the type-checked ``Config`` as written (with ``--set`` applied).
+      robot: the ``Robot`` with the config's overrides.
+      variants: every variant resolved, in config order.
+      n_rounds: rounds per variant (table2/planar/grid: the number of fixed targets).
+      c0: the top-level start configuration (``config.c0`` or the scenario kind's C0),
+        rad; a variant may have its own (``ResolvedVariant.c0``).
+      precision: ``config.precision`` with ``auto`` decided for this machine
+        (``runtime.effective_precision``: float64 on CPU, float32 on accelerators).
+      digest: sha256 of the config (less ``limits``, ``distributed``), the precision and
+        the resolved variants: equal
+        digests = the same run.
+    """
+
+    config: Config
+    robot: Robot
+    variants: tuple[ResolvedVariant, ...]
+    n_rounds: int
+    c0: tuple[float, ...]
+    precision: str
+    digest: str
+
+    @property
+    def variant_names(self) -> list[str]:
+        return [v.name for v in self.variants]
+
+    @property
+    def dtype(self) -> type:
+        """The numpy float type of ``precision``."""
+        return np.float64 if self.precision == "float64" else np.float32
+
+    @property
+    def paper(self) -> dict[str, PaperRef]:
+        """The paper values shown beside ours (``paper_values``)."""
+        return paper_values(self.config, self.robot)
+
+    def variant(self, name: str) -> ResolvedVariant:
+        """The variant called ``name`` (``KeyError`` naming the known ones)."""
+        for v in self.variants:
+            if v.name == name:
+                return v
+        raise KeyError(f"variant {name!r}; expected one of {self.variant_names}")
+
+
+def _check_range(path: str, pair: list[float]) -> None:
+    if pair[0] > pair[1]:
+        raise ConfigError(path, f"expected min <= max, got {show(pair)}")
+
+
+def _check_names(config: Config) -> None:
+    names = [v.name for v in config.variants]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            first = names.index(name)
+            raise ConfigError(
+                f"variants.{i}.name",
+                f"duplicate variant name {name!r} (also variants.{first}.name)",
+            )
+    for i, name in enumerate(config.trajectories.variants):
+        if name not in names:
+            raise ConfigError(
+                f"trajectories.variants.{i}", f"unknown variant {name!r}{suggest(name, names)}"
+            )
+    for name in config.paper:
+        if name not in names:
+            raise ConfigError(f"paper.{name}", f"unknown variant {name!r}{suggest(name, names)}")
+
+
+def paper_applies(config: Config, robot: Robot) -> tuple[bool, str]:
+    """Whether ``config.paper`` (the paper's Table 3) compares with this run, and why not.
+
+    It does when the run plans Table 3's scenario (``scenarios.paper_mismatch``) with the
+    paper's robot and every variant starts from the spatial C0, unperturbed. Returns ``(applies,
+    reason)``; ``reason`` names the first field that differs (``""`` when it applies).
+    """
+    why = scenarios.paper_mismatch(config.scenario)
+    if not why and config.c0_perturbation > 0:
+        why = "c0_perturbation: the paper's rounds all start at C0"
+    if not why and robot != Robot():
+        why = "robot: differs from the paper's robot"
+    if not why:
+        for i, v in enumerate(config.variants):
+            if variant_c0(config, i) != scenarios.C0_SPATIAL:
+                where = f"variants.{i}.c0" if v.c0 is not None else "c0"
+                why = f"{where}: differs from the paper's spatial C0"
+                break
+    return not why, why
+
+
+def paper_values(config: Config, robot: Robot) -> dict[str, PaperRef]:
+    """The paper values shown beside ours: ``config.paper`` when the run plans the
+    paper's Table 3 scenario (``paper_applies``), else none."""
+    return config.paper if paper_applies(config, robot)[0] else {}
+
+
+def _round_count(config: Config) -> int:
+    """Rounds per variant; ``ConfigError`` where ``rounds`` and the scenario disagree."""
+    sc = config.scenario
+    if sc.kind == "grid":
+        points = math.prod(sc.grid.model_dump().values())
+        if points > MAX_GRID_POINTS:
+            raise ConfigError("scenario.grid", f"expected at most {MAX_GRID_POINTS} grid points "
+                              f"(x * y * z * axis_angle), got {points}")
+    fixed = scenarios.fixed_count(sc)
+    if fixed is None and config.rounds is None:
+        raise ConfigError(
+            "rounds", f"expected a positive integer (required for scenario.kind {sc.kind}), "
+            "got None"
+        )
+    if fixed is not None and config.rounds is not None and config.rounds != fixed:
+        raise ConfigError(
+            "rounds",
+            f"expected {fixed} (scenario.kind {sc.kind} has {fixed} fixed targets) "
+            f"or no value, got {config.rounds}",
+        )
+    n = fixed if fixed is not None else int(config.rounds)
+    for i, r in enumerate(config.trajectories.rounds):
+        if r >= n:
+            raise ConfigError(f"trajectories.rounds.{i}", f"expected a round in [0, {n}), got {r}")
+        if r in config.trajectories.rounds[:i]:
+            raise ConfigError(f"trajectories.rounds.{i}", f"duplicate round {r}")
+    return n
+
+
+def _check_c0(robot: Robot, c0: tuple[float, ...], path: str) -> None:
+    """``c0``: one angle per joint, each within the joint limit (``path`` names it)."""
+    if len(c0) != robot.n_q:
+        raise ConfigError(
+            path, f"expected {robot.n_q} joint angles (2 per segment), got {show(list(c0))}"
+        )
+    for i, q in enumerate(c0):
+        if abs(q) > robot.q_max:
+            raise ConfigError(
+                f"{path}.{i}", f"expected |angle| <= q_max = {robot.q_max:.6g} rad, got {q}"
+            )
+
+
+def _check_geometry(config: Config, robot: Robot, c0: tuple[float, ...]) -> int:
+    """Ranges, ``r_tar`` (eq. 23 and the feasible range) and every ``c0``; returns
+    n_grasp."""
+    sc = config.scenario
+    if sc.invalid_starts == "resample" and sc.kind != "box":
+        raise ConfigError("scenario.invalid_starts", f"expected keep for scenario.kind "
+                          f"{sc.kind} (fixed targets cannot be redrawn; resample is for box), "
+                          "got 'resample'")
+    for axis in ("x", "y", "z"):
+        _check_range(f"scenario.box.{axis}", getattr(sc.box, axis))
+    _check_range("scenario.axis_angle", sc.axis_angle)
+    lo, hi = grasping.r_tar_range(robot)
+    if not lo <= sc.r_tar <= hi:
+        raise ConfigError(
+            "scenario.r_tar",
+            f"expected a radius in grasping.r_tar_range(robot) = [{lo:.5f}, {hi:.5f}] m, "
+            f"got {sc.r_tar}",
+        )
+    try:
+        n_grasp = grasping.n_grasp(robot, sc.r_tar)
+    except ValueError as exc:
+        raise ConfigError(
+            "scenario.r_tar",
+            f"expected a radius that leaves a delivery segment ({exc}), got {sc.r_tar}",
+        ) from None
+    _check_c0(robot, c0, "c0")
+    starts = [("c0", c0)]
+    for i, v in enumerate(config.variants):
+        if v.c0 is not None:
+            _check_c0(robot, tuple(v.c0), f"variants.{i}.c0")
+            starts.append((f"variants.{i}.c0", tuple(v.c0)))
+    w = config.c0_perturbation
+    for where, start in starts:
+        if w > 0 and max(abs(q) for q in start) + w > robot.q_max:
+            raise ConfigError(
+                "c0_perturbation",
+                f"expected max|{where}| + c0_perturbation <= q_max = {robot.q_max:.6g} rad "
+                f"(every perturbed start within the joint limits), got {w}")
+    return n_grasp
+
+
+def _layer(base: dict, model: BaseModel) -> dict:
+    return {**base, **model.model_dump(exclude_none=True)}
+
+
+def _variants(config: Config, robot: Robot, n_grasp: int) -> tuple[ResolvedVariant, ...]:
+    """Every variant's Robot / Options / Params / C0 (``variant_c0``), in config order
+    (the layering order of the package docstring)."""
+    out = []
+    for i, v in enumerate(config.variants):
+        base = presets.preset(config.preset if v.preset is None else v.preset)
+        opts = _layer(base["options"], config.options)
+        pars = _layer(base["params"], config.params)
+        opts, pars = _layer(opts, v.options), _layer(pars, v.params)
+        opts["n_grasp"] = n_grasp
+        out.append(ResolvedVariant(v.name, robot, Options(**opts), Params(**pars),
+                                   variant_c0(config, i)))
+    return tuple(out)
+
+
+def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: str) -> str:
+    """sha256 of what decides the rows; ``limits`` (what a run may cost) and
+    ``distributed`` (where it runs) do not, so a run started under one limit or on one
+    machine can be resumed under another. ``scenario.invalid_starts: keep`` (the default)
+    is left out too, so runs from before that key existed keep their digest."""
+    exclude: dict = {"limits": True, "distributed": True}
+    if config.scenario.invalid_starts == "keep":
+        exclude["scenario"] = {"invalid_starts"}
+    blob = {"config": config.model_dump(mode="python", exclude=exclude),
+            "variants": [v.to_dict() for v in variants], "precision": precision}
+    text = json.dumps(blob, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def resolve(config: Config) -> Resolved:
+    """Check ``config`` across its fields and resolve it (``ConfigError`` on the first
+    problem): the one object a run is made from."""
+    _check_names(config)
+    n_rounds = _round_count(config)
+    robot = Robot(**config.robot.model_dump(exclude_none=True))
+    c0 = tuple(config.c0) if config.c0 is not None else scenarios.default_c0(config.scenario.kind)
+    n_grasp = _check_geometry(config, robot, c0)
+    variants = _variants(config, robot, n_grasp)
+    precision = runtime.effective_precision(config.precision)
+    return Resolved(config, robot, variants, n_rounds, c0, precision,
+                    _digest(config, variants, precision))
+
+
+def load(path: str | Path, overrides: list[str] = ()) -> Resolved:
+    """``resolve(parse(path, overrides))``; raises ``ConfigError``."""
+    return resolve(parse(path, overrides))
