@@ -1,15 +1,12 @@
-"""Outcome metrics of one plan (eq. 24, 36) and the Monte Carlo aggregates (eq. 37-39).
+"""Outcome metrics of one plan (eq. 24, 36) and the one decision of its outcome.
 
-Per-configuration metrics are pure ``jax.numpy`` on one robot state; the aggregates
-work on host arrays (numpy / pandas columns).
+Pure ``jax.numpy`` on one robot state; the Monte Carlo aggregates over many plans
+(eq. 37-39) are ``jaxcr.aggregate``'s.
 """
 
 from __future__ import annotations
 
-import math
-
 import jax.numpy as jnp
-import numpy as np
 
 from jaxcr import contact, enclosure, fields, kinematics, target as tg, vec
 from jaxcr.params import Options
@@ -122,40 +119,3 @@ def encircled(swept_clearance, self_clearance, blocked):
     It says nothing of escape along the axis: one wrap cannot block it
     (``axial_escape``)."""
     return (swept_clearance >= 0) & (self_clearance >= 0) & blocked
-
-
-# ---------------------------------------------------------------- aggregates (host side)
-
-
-def success_rate(success) -> float:
-    """``xi_sr`` of eq. (37)."""
-    s = np.asarray(success, dtype=float)
-    return float(s.mean()) if s.size else float("nan")
-
-
-def mean_over_successes(values, success) -> float:
-    """Eq. (38)/(39): the mean of ``values`` over successful rounds (nan if none)."""
-    s = np.asarray(success, dtype=bool)
-    v = np.asarray(values, dtype=float)
-    return float(v[s].mean()) if s.any() else float("nan")
-
-
-def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a proportion ``k / n`` (``(nan, nan)`` for n = 0)."""
-    if n <= 0:
-        return float("nan"), float("nan")
-    p = k / n
-    denom = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, mid - half), min(1.0, mid + half)
-
-
-def mean_interval(values) -> tuple[float, float, int]:
-    """``(mean, 1.96 std / sqrt(n), n)`` of the finite values (half-width nan for n < 2)."""
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return float("nan"), float("nan"), 0
-    half = 1.96 * float(np.std(v, ddof=1)) / math.sqrt(v.size) if v.size > 1 else float("nan")
-    return float(v.mean()), half, int(v.size)

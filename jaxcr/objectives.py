@@ -2,7 +2,8 @@
 
 ``population_metrics`` turns the outcomes of ``M`` candidate parameter sets x ``V``
 variants x ``R`` rounds into the aggregates of eq. (37)-(39) (and ours) per (candidate,
-variant); the objectives map those to one loss per candidate (lower is better):
+variant) -- ``jaxcr.aggregate``, the reduction the run summary uses too; the objectives
+map those to one loss per candidate (lower is better):
 
 * ``paper_distance``: the distance to the paper's Table 3 numbers, in units of 5 points
   of success rate, 0.05 of axis error and 20 steps, summed over the variants and the
@@ -15,10 +16,11 @@ Host-side numpy (the population's outcomes come back from ``engine.run`` as nump
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple, Sequence
 
 import numpy as np
+
+from jaxcr import aggregate
 
 
 #: Units of ``paper_distance``: (success rate, axis error, steps).
@@ -27,40 +29,15 @@ PAPER_SCALE = (0.05, 0.05, 20.0)
 NO_SUCCESS_PENALTY = 100.0
 
 
-class PopulationMetrics(NamedTuple):
-    """Aggregates per (candidate, variant), each ``(M, V)``.
-
-    Attributes:
-      success_rate: eq. (37). collision_free_rate, encircled_rate: ours.
-      axis_error, steps: means over successful rounds (eq. 38-39; NaN without any).
-      max_dq: the largest single-step ``max |delta q|`` over the rounds (rad).
-    """
-
-    success_rate: np.ndarray
-    collision_free_rate: np.ndarray
-    encircled_rate: np.ndarray
-    axis_error: np.ndarray
-    steps: np.ndarray
-    max_dq: np.ndarray
+#: Aggregates per (candidate, variant), each ``(M, V)`` (``aggregate.Aggregates``).
+PopulationMetrics = aggregate.Aggregates
 
 
 def population_metrics(success, collided, encircled, axis_error, steps,
                        max_dq) -> PopulationMetrics:
-    """Aggregates of per-round outcome arrays of shape ``(M, V, R)`` (``encircled``: the
-    planner's outcome, ``metrics.encircled``, not decided again here)."""
-    ok = np.asarray(success, bool)
-    collided = np.asarray(collided, bool)
-    n_ok = ok.sum(-1)
-
-    def over_successes(x):
-        x = np.asarray(x, np.float64)
-        total = np.where(ok, x, 0.0).sum(-1)
-        return np.where(n_ok > 0, total / np.maximum(n_ok, 1), np.nan)
-
-    return PopulationMetrics(
-        success_rate=ok.mean(-1), collision_free_rate=(ok & ~collided).mean(-1),
-        encircled_rate=np.asarray(encircled, bool).mean(-1), axis_error=over_successes(axis_error),
-        steps=over_successes(steps), max_dq=np.asarray(max_dq, np.float64).max(-1))
+    """``aggregate.aggregate`` of per-round outcome arrays of shape ``(M, V, R)``: the
+    same reduction as the run summary's."""
+    return aggregate.aggregate(success, collided, encircled, axis_error, steps, max_dq)
 
 
 def paper_distance(m: PopulationMetrics, paper: np.ndarray,
@@ -99,11 +76,9 @@ def planner_loss(m: PopulationMetrics, w: PlannerWeights = PlannerWeights(),
     return loss.mean(-1)
 
 
-def paper_row_distance(ours: Sequence[float], paper: Sequence[float]) -> float:
-    """``paper_distance`` of one variant's (success rate, axis error, steps)."""
-    total = 0.0
-    for o, p, s in zip(ours, paper, PAPER_SCALE):
-        if p is None or (isinstance(p, float) and math.isnan(p)):
-            continue
-        total += NO_SUCCESS_PENALTY if (o is None or math.isnan(o)) else abs(o - p) / s
-    return total
+def paper_row_distance(ours: Sequence[float | None], paper: Sequence[float | None]) -> float:
+    """``paper_distance`` of one variant's (success rate, axis error, steps); ``None``
+    stands for NaN (a missing mean or a number the paper does not give)."""
+    o = np.array([np.nan if x is None else x for x in ours], np.float64)
+    m = PopulationMetrics(*(np.array([[x]]) for x in (o[0], 0.0, 0.0, o[1], o[2], 0.0)))
+    return float(paper_distance(m, [[np.nan if x is None else x for x in paper]])[0])

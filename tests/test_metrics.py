@@ -88,13 +88,6 @@ def test_clearance_signs():
     assert metrics.clearance(ROBOT, kin, through) < 0
 
 
-def test_aggregates_eq37_39():
-    success = np.array([1, 0, 1, 1], bool)
-    assert metrics.success_rate(success) == 0.75
-    assert metrics.mean_over_successes([10, 999, 20, 30], success) == 20
-    assert np.isnan(metrics.mean_over_successes([1, 2], [False, False]))
-
-
 # ------------------------------------------------------------------ encircled (ours)
 
 

@@ -13,7 +13,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from jaxcr import metrics, results, scenarios
+from jaxcr import results, scenarios
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from synthetic import write_results  # noqa: E402  (the synthetic result folder)
@@ -77,9 +77,6 @@ def test_summary_is_eq_37_39_with_intervals(folder):
     # written summary.csv equals the recomputed one
     pd.testing.assert_frame_equal(pd.read_csv(folder / "summary.csv"), summary,
                                   check_dtype=False)
-    # Wilson interval, textbook values (k = 0 of 16; 98 of 100)
-    assert metrics.wilson_interval(0, 16) == pytest.approx((0.0, 0.19361), abs=1e-5)
-    assert metrics.wilson_interval(98, 100) == pytest.approx((0.92999, 0.99450), abs=1e-5)
 
 
 def test_markdown_summary_has_one_row_per_variant(folder):

@@ -1,0 +1,277 @@
+"""The run-file contract: the files of a result folder and every column of its tables.
+
+* ``runs.parquet``: one row per (variant, round), columns ``run_columns(S)`` (every
+  column documented in ``COLUMN_DOCS``, ordered by ``RUN_LAYOUT``), built by
+  ``outcome_rows``.
+* ``trajectories.parquet``: one row per recorded (variant, round, step), columns
+  ``trajectory_columns(S)``, built by ``trajectory_rows``.
+* metadata: both files carry the run's description (``provenance.describe``) as JSON
+  under the schema metadata key ``jaxcr``: ``write_table`` writes it, ``read_metadata``
+  reads it back.
+
+Writers (``runner``, ``api``) and readers (``results.load``, the figures, the notebook)
+both take the names, kinds and order from here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+
+from jaxcr import scenarios, storage
+from jaxcr import planner as pl
+from jaxcr.errors import ResultsError
+
+METADATA_KEY = b"jaxcr"
+RUNS = "runs.parquet"
+TRAJECTORIES = "trajectories.parquet"
+SUMMARY_CSV = "summary.csv"
+SUMMARY_MD = "summary.md"
+
+
+# ------------------------------------------------------------------------------ schema
+
+
+class Column(NamedTuple):
+    """One column of a result table.
+
+    Attributes:
+      name: column name. kind: ``str``, ``int`` (int64), ``float`` (float64) or ``bool``.
+      doc: what it holds (units).
+    """
+
+    name: str
+    kind: str
+    doc: str
+
+
+#: Every column of the result tables, documented once: name, kind, what it holds (a line
+#: that starts with spaces continues the one above). ``q_<s><x|y>`` (``q_columns``) are
+#: float configuration columns (rad).
+_COLUMN_TABLE = """
+variant           str    variant name (config order)
+round             int    round index; its target depends on (seed, round) only
+seed              int    experiment seed
+label             str    target label (P1-P3, delivery bend) or empty
+target_x          float  target centre O_tar, x (m)
+target_y          float  target centre O_tar, y (m)
+target_z          float  target centre O_tar, z (m)
+axis_angle        float  target axis = Rz(axis_angle) e_y before the sign option (rad)
+r_tar             float  target radius (m)
+target_length     float  target length L (m; scenario.target_length)
+rejected_draws    int    target draws rejected because they overlapped the arm at its start
+                         (scenario.invalid_starts: resample; 0 with keep)
+success           bool   the stop test stopped the plan: the paper's ||P_A P_E|| < 2 r_tar (eq.
+                         24), or with stop_test=encircled the encircled test (ours)
+collision_free    bool   success and not collided: the whole swept path clear of the solid
+                         target and of the arm itself
+status            str    running / success / step_limit / non_finite (trajectories: the verdict
+                         on seeing that row, running until the last)
+steps             int    planning steps (eq. 35 updates)
+axis_error        float  xi_err,ave of eq. (36) at the final configuration
+final_gap         float  ||P_A P_E|| at the final configuration (m)
+min_clearance     float  smallest clearance of the link tubes from the solid target over the
+                         plan's configurations (m, exact)
+collided          bool   swept_clearance < 0 or self_clearance < 0: the swept path may touch the
+                         target, or the arm itself
+hit_limit         bool   a step was cut by the joint limits
+max_dq            float  largest single-step max |delta q| (rad)
+enveloping_angle  float  angle the grasping segments sweep around the axis (rad)
+enclosed          bool   enveloping_angle > pi (Section 3.2)
+plane_offset      float  mean axial offset of the grasping segments from O_tar (m)
+encircled         bool   the outcome (metrics.encircled): the swept path clear of the solid
+                         target and of the arm itself, and the final grasping segments block the
+                         target's sideways escape (blocked)
+swept_clearance   float  certified lower bound on the clearance over the whole swept path, start
+                         and motion between configurations included (m)
+self_clearance    float  smallest clearance between link tubes that share no joint over the
+                         plan's configurations (m; < 0: self-contact)
+opening           float  narrowest opening (m) the target would pass to leave the final grasping
+                         segments sideways (inf: they do not wind around it)
+blocked           bool   opening < 2 r_tar and the grasping segments alongside the target: its
+                         sideways escape is blocked
+axial_escape      bool   the target can slide out of the final configuration along its axis (one
+                         wrap never blocks it)
+start_clearance   float  clearance at the start configuration C0 (m; < 0: the start already
+                         overlaps the target, so no plan from it is collision-free)
+exit_clearance    float  smallest clearance after the plan first was clear of the expanded
+                         target (m; inf: never clear; >= 0: never re-entered)
+backtracks        int    step halvings taken by step_control backtrack/slide
+stalls            int    planning steps in which no candidate step was accepted
+step              int    trajectory row k: the configuration after k eq. (35) updates
+gap               float  ||P_A P_E|| at this configuration (m)
+clearance         float  link-to-target clearance at this configuration (m)
+f_rot             float  |F_rot| at this configuration (eq. 27)
+f_attp            float  |F_attp| at this configuration (eq. 30)
+f_atto            float  |F_atto| at this configuration (eq. 32)
+f_rep             float  sum_i |F_rep,i| at this configuration (eq. 33)
+"""
+
+
+def _parse_columns(table: str) -> dict[str, tuple[str, str]]:
+    """``name -> (kind, doc)`` of a column table (``_COLUMN_TABLE``'s layout)."""
+    out: dict[str, list[str]] = {}
+    for line in table.strip("\n").splitlines():
+        if line[:1].isspace():
+            out[name][1] += " " + line.strip()
+        else:
+            name, kind, doc = line.split(maxsplit=2)
+            out[name] = [kind, doc]
+    return {k: (v[0], v[1]) for k, v in out.items()}
+
+
+#: name -> (kind, what it holds), from ``_COLUMN_TABLE``.
+COLUMN_DOCS: dict[str, tuple[str, str]] = _parse_columns(_COLUMN_TABLE)
+#: The column order of each table; ``"q"`` stands for ``q_columns(S)``.
+RUN_LAYOUT = ("variant", "round", "seed", "label", "target_x", "target_y", "target_z",
+              "axis_angle", "r_tar", "target_length", "rejected_draws", "success",
+              "collision_free", "encircled", "status", "steps", "axis_error", "final_gap",
+              "min_clearance", "swept_clearance", "self_clearance", "collided", "hit_limit",
+              "max_dq", "enveloping_angle", "enclosed", "plane_offset", "opening", "blocked",
+              "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls", "q")
+TRAJECTORY_LAYOUT = ("variant", "round", "step", "q", "status", "gap", "clearance", "f_rot",
+                     "f_attp", "f_atto", "f_rep")
+
+
+def q_columns(n_segments: int) -> list[str]:
+    """``q_1x, q_1y, ..., q_Sx, q_Sy`` (the configuration columns, rad)."""
+    return [f"q_{s}{ax}" for s in range(1, n_segments + 1) for ax in "xy"]
+
+
+def _columns(layout: Sequence[str], n_segments: int) -> tuple[Column, ...]:
+    out = []
+    for name in layout:
+        if name == "q":
+            out += [Column(c, "float", "configuration (rad)") for c in q_columns(n_segments)]
+        else:
+            out.append(Column(name, *COLUMN_DOCS[name]))
+    return tuple(out)
+
+
+def run_columns(n_segments: int) -> tuple[Column, ...]:
+    """Every column of ``runs.parquet``, in order (the configuration is the final one)."""
+    return _columns(RUN_LAYOUT, n_segments)
+
+
+def trajectory_columns(n_segments: int) -> tuple[Column, ...]:
+    """Every column of ``trajectories.parquet``, in order."""
+    return _columns(TRAJECTORY_LAYOUT, n_segments)
+
+
+_DTYPES = {"int": np.int64, "float": np.float64, "bool": bool}
+#: Bytes per value of each column kind in memory (``str``: a budget for short strings).
+KIND_BYTES = {"int": 8, "float": 8, "bool": 1, "str": 32}
+
+
+def row_bytes(n_segments: int) -> int:
+    """Bytes one ``runs.parquet`` row takes in memory, roughly (``KIND_BYTES``)."""
+    return sum(KIND_BYTES[c.kind] for c in run_columns(n_segments))
+
+
+def _frame(columns: Sequence[Column], values: dict[str, Any], n: int) -> pd.DataFrame:
+    """A DataFrame of exactly ``columns`` (order and kinds) from ``values``."""
+    out = {}
+    for c in columns:
+        v = values[c.name]
+        if c.kind == "str":
+            out[c.name] = np.asarray(np.broadcast_to(np.asarray(v, dtype=object), (n,))
+                                     ).astype(str).astype(object)
+        else:
+            out[c.name] = np.broadcast_to(np.asarray(v, dtype=_DTYPES[c.kind]), (n,)).copy()
+    return pd.DataFrame(out)
+
+
+# ------------------------------------------------------------------------------ row builders
+
+
+def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outcome,
+                 n_segments: int) -> pd.DataFrame:
+    """The ``runs.parquet`` rows of one variant over the rounds of ``ts`` (``out``:
+    numpy ``Outcome`` arrays of the same rounds). The outcome ``encircled`` is the
+    planner's (``metrics.encircled``), copied, not decided again."""
+    centre = np.asarray(ts.targets.centre, np.float64)
+    success = np.asarray(out.success, bool)
+    swept = np.asarray(out.swept_clearance, np.float64)
+    self_c = np.asarray(out.self_clearance, np.float64)
+    angle = np.asarray(out.enveloping_angle, np.float64)
+    values = {
+        "variant": variant, "round": ts.round, "seed": seed, "label": ts.label,
+        "target_x": centre[:, 0], "target_y": centre[:, 1], "target_z": centre[:, 2],
+        "axis_angle": ts.axis_angle, "r_tar": ts.targets.radius,
+        "target_length": ts.targets.length, "rejected_draws": ts.rejected,
+        "success": success, "collision_free": success & ~np.asarray(out.collided, bool),
+        "encircled": out.encircled,
+        "status": [pl.STATUS_NAMES[int(s)] for s in out.status],
+        "steps": out.steps, "axis_error": out.axis_error, "final_gap": out.final_gap,
+        "min_clearance": out.min_clearance, "swept_clearance": swept, "self_clearance": self_c,
+        "collided": out.collided, "hit_limit": out.hit_limit,
+        "max_dq": out.max_dq, "enveloping_angle": angle, "enclosed": angle > math.pi,
+        "plane_offset": out.plane_offset, "opening": out.opening, "blocked": out.blocked,
+        "axial_escape": out.axial_escape,
+        "start_clearance": out.start_clearance, "exit_clearance": out.exit_clearance,
+        "backtracks": out.backtracks, "stalls": out.stalls,
+    }
+    q = np.asarray(out.q, np.float64)
+    values.update({c: q[:, j] for j, c in enumerate(q_columns(n_segments))})
+    return _frame(run_columns(n_segments), values, len(ts.round))
+
+
+def trajectory_rows(variant: str, round_: int, traj: pl.Trajectory, final_status: str,
+                    n_segments: int) -> pd.DataFrame:
+    """Rows of one recorded lane (``traj``: numpy arrays of one lane, leading axis T).
+
+    Row k is the configuration after k planning steps (k = 0 .. the run's ``steps``)
+    with the fields there; ``status`` is the planner's verdict on seeing that row
+    (``running`` until the last row, which holds the final status). ``planner.rollout``
+    records the state *before* each step, so the plan's stop shows as the first record
+    whose status is not running, a repeat of the last configuration: it is dropped and
+    its status moved onto the row before. A plan that used all its steps has no such
+    record; its last row gets the run's final status ``final_status``.
+    """
+    status = np.asarray(traj.status)
+    stopped = np.flatnonzero(status != pl.RUNNING)
+    end = int(stopped[0]) if stopped.size else len(status)
+    names = np.array([pl.STATUS_NAMES[int(s)] for s in status[:end]], dtype=object)
+    names[-1] = pl.STATUS_NAMES[int(status[end])] if stopped.size else final_status
+    q = np.asarray(traj.q[:end], np.float64)
+    values = {"variant": variant, "round": round_, "step": np.arange(end), "status": names}
+    values.update({c: q[:, j] for j, c in enumerate(q_columns(n_segments))})
+    for k in ("gap", "clearance", "f_rot", "f_attp", "f_atto", "f_rep"):
+        values[k] = np.asarray(getattr(traj, k)[:end], np.float64)
+    return _frame(trajectory_columns(n_segments), values, end)
+
+
+def sort_runs(df: pd.DataFrame, names: list[str]) -> pd.DataFrame:
+    """Rows in variant order (as configured), then by round (``runs.parquet``'s order)."""
+    order = df["variant"].map({n: i for i, n in enumerate(names)})
+    return (df.assign(_v=order).sort_values(["_v", "round"], kind="stable")
+              .drop(columns="_v").reset_index(drop=True))
+
+
+# ------------------------------------------------------------------------------ metadata
+
+
+def write_table(path: str | Path, df: pd.DataFrame, meta: dict) -> None:
+    """Write a result table atomically with ``meta`` under the metadata key ``jaxcr``."""
+    storage.atomic_write_parquet(
+        path, df, {METADATA_KEY: json.dumps(meta, sort_keys=True).encode()})
+
+
+def read_metadata(path: str | Path) -> dict:
+    """The ``jaxcr`` metadata of a Parquet file (``{}`` if it has none); ``ResultsError``
+    if the file cannot be read as Parquet or its metadata is not a JSON object."""
+    try:
+        raw = (pq.read_schema(path).metadata or {}).get(METADATA_KEY)
+        meta = json.loads(raw) if raw else {}
+    except (OSError, ValueError) as exc:  # pyarrow's errors derive from these
+        raise ResultsError(f"{path}: cannot read its metadata ({type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())})") from None
+    if not isinstance(meta, dict):
+        raise ResultsError(f"{path}: metadata 'jaxcr' is not a JSON object")
+    return meta
