@@ -24,10 +24,7 @@ import pandas as pd
 
 from jaxcr import config as cfg
 from jaxcr import runner, runtime, shards
-
-
-class BackendError(ValueError):
-    """Ray is missing or the cluster cannot be reached (one line for the user)."""
+from jaxcr.errors import BackendError
 
 
 def _ray():
@@ -44,10 +41,8 @@ def worker_config(config_data: dict, model: type[cfg.Config] = cfg.Config) -> cf
     worker's own CPUs (``engine.cpu_devices``, else ``distributed.cpus_per_shard``) and
     resolve. Shard tasks and the tuner's actors both start here."""
     config = cfg.validate_data(config_data, model=model)
-    e = config.engine
-    devices = e.cpu_devices or max(1, int(config.distributed.cpus_per_shard))  # its CPUs only
-    runtime.configure(config.precision, e.cpu_fma, e.compilation_cache,
-                      e.compilation_cache_dir, devices)
+    own = max(1, int(config.distributed.cpus_per_shard))  # its CPUs only
+    runtime.configure_engine(config.precision, config.engine, cpu_devices=own)
     return cfg.resolve(config)
 
 

@@ -43,6 +43,7 @@ from pathlib import Path
 
 from jaxcr import cli, distributed, preflight, runner, runtime, shards, storage
 from jaxcr import config as cfg
+from jaxcr.errors import UserError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -115,7 +116,7 @@ def _merge(args: argparse.Namespace) -> int:
         config = shards.stored_config(args.merge)  # before any array: the shards' precision
         runtime.configure_engine(config.precision, config.engine)
         runs = shards.merge(args.merge)
-    except (shards.MergeError, storage.OutDirError) as exc:
+    except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.merge)
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         return _merge(args)
     try:
         resolved, out = prepare(args)
-    except (cfg.ConfigError, storage.OutDirError) as exc:
+    except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, cli.raise_interrupted)
@@ -151,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             runs = runner.run(resolved, out, resume=args.resume, progress=not args.quiet,
                               overwrite=args.overwrite)
-    except (storage.OutDirError, shards.MergeError, distributed.BackendError) as exc:
+    except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -1,12 +1,17 @@
-"""Run a resolved experiment into a result folder: lanes, engines, parts, recording.
+"""The one run loop: lanes, parts, recording, and a resolved experiment into a folder.
 
-``run(resolved, out_dir)`` plans every (variant, round) in parts of ``chunk_size``
-rounds. Within a part, variants that share (robot, Options) share one compiled
-``planner.make`` and run as one batch (lanes = variants x rounds, ``Params`` stacked per
-lane) through ``engine.run``. Each part becomes a Parquet file listed in the manifest
-(``jaxcr.storage``); at the end the parts are joined into ``runs.parquet``, the
-configured trajectories are recorded, and the summaries are written (``jaxcr.results``
-owns every file's contents).
+* ``plan_lanes`` is the one lane batching: members (variants, or the tuner's candidate
+  variants) sharing (robot, Options) share one compiled ``planner.make`` and run as one
+  batch (lanes = members x rounds, ``Params`` stacked per lane) through ``engine.run``
+  or ``engine.record``. ``plan_rounds`` (rows of a part), ``record_trajectories`` and
+  ``tune``'s population all call it.
+* ``compute_parts`` is the one part loop: every part of ``chunk_size`` rounds the
+  manifest (``jaxcr.storage``: the run's, or a shard's) does not list yet becomes a
+  Parquet file listed in it. ``run`` (the CLI, ``jaxcr.run``) and ``shards.run_shard``
+  both call it.
+* ``finish`` joins the parts into ``runs.parquet``, records the configured trajectories
+  and writes the summaries (``jaxcr.results`` owns every file's contents); a merge of
+  shards calls it too.
 
 One process writes a folder at a time (``storage.claim``: a lock file); ``overwrite``
 builds the new run in a sibling folder and swaps it in only when it is complete.
@@ -20,7 +25,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, NamedTuple, Sequence
 
 import numpy as np
 import pandas as pd
@@ -30,9 +35,18 @@ from jaxcr import engine, results, scenarios, storage
 from jaxcr import planner as pl
 from jaxcr.config import Resolved, ResolvedVariant
 from jaxcr.params import Params
+from jaxcr.target import Target
 
 
-def group_variants(variants: tuple[ResolvedVariant, ...]) -> list[list[int]]:
+def settings(resolved: Resolved) -> engine.Settings:
+    """The ``engine.Settings`` of the config's ``engine`` section (``slots``,
+    ``chunk_steps``): the one reader of the scheduling half of that section (the process
+    half is ``runtime.configure_engine``'s)."""
+    e = resolved.config.engine
+    return engine.Settings(slots=e.slots, chunk_steps=e.chunk_steps)
+
+
+def group_variants(variants: Sequence[ResolvedVariant]) -> list[list[int]]:
     """Indices of variants sharing (robot, Options), in order of first appearance."""
     groups: dict = {}
     for i, v in enumerate(variants):
@@ -64,32 +78,72 @@ def start_configurations(resolved: Resolved, rounds: np.ndarray,
                                           cfg.c0_perturbation, resolved.dtype)
 
 
+class Planned(NamedTuple):
+    """One member's plans over the rounds of a batch (numpy, leading axis R).
+
+    Attributes:
+      outcome: ``planner.Outcome`` ``(R,)``.
+      trajectory: ``planner.Trajectory`` ``(R, T)`` (``record``), else ``None``.
+    """
+
+    outcome: pl.Outcome
+    trajectory: pl.Trajectory | None
+
+
+def plan_lanes(
+    members: Sequence[ResolvedVariant],
+    targets: Target,
+    starts: Sequence[np.ndarray],
+    dtype: type,
+    settings: engine.Settings,
+    record: bool = False,
+    on_chunk: Callable[[int, int], None] | None = None,
+    on_compile: Callable | None = None,
+) -> list[Planned]:
+    """Plan every member on the same ``R`` targets: the one lane batching of jaxcr.
+
+    Members sharing (robot, Options) share one compiled ``planner.make`` and run as one
+    ``engine.run`` (``engine.record`` with ``record``): lanes = members x rounds, the
+    targets tiled block-wise, the ``Params`` stacked per lane; the result is sliced back
+    per member. A member is a ``ResolvedVariant`` (the tuner's candidates are variants
+    with other ``params``); ``starts[i]`` is member ``i``'s ``(R, 2S)`` start
+    configurations. Returns one ``Planned`` per member, in member order.
+    ``on_chunk``, ``on_compile``: progress callbacks of ``engine.run``.
+    """
+    n = len(starts[0]) if len(starts) else 0
+    planned: list[Planned | None] = [None] * len(members)
+    for group in group_variants(members):
+        lead = members[group[0]]
+        args = (pl.make(lead.robot, lead.options),
+                np.concatenate([starts[i] for i in group]),
+                engine.tile(targets, len(group)),
+                Params.stack([members[i].params for i in group], n, dtype), settings)
+        if record:
+            out, traj = engine.record(*args, on_compile=on_compile)
+        else:
+            out, traj = engine.run(*args, on_chunk=on_chunk, on_compile=on_compile), None
+        for k, i in enumerate(group):
+            part = slice(k * n, (k + 1) * n)
+            planned[i] = Planned(pl.Outcome(*(a[part] for a in out)),
+                                 None if traj is None else pl.Trajectory(*(a[part] for a in traj)))
+    return planned
+
+
 def plan_rounds(
     resolved: Resolved,
     rounds: np.ndarray,
     on_chunk: Callable[[int, int], None] | None = None,
     on_compile: Callable | None = None,
 ) -> pd.DataFrame:
-    """Plan every variant on the given rounds: one ``engine.run`` per variant group;
-    returns the ``runs.parquet`` rows (variant order of the groups, then rounds).
-    ``on_chunk``, ``on_compile``: progress callbacks of ``engine.run``."""
-    dtype = resolved.dtype
+    """Plan every variant on the given rounds (``plan_lanes``); returns the
+    ``runs.parquet`` rows, in variant order, then rounds."""
     ts = round_targets(resolved, rounds)
-    settings = engine.settings(resolved.config.engine)
-    n = len(rounds)
-    frames = []
-    for group in group_variants(resolved.variants):
-        members = [resolved.variants[i] for i in group]
-        targets = engine.tile(ts.targets, len(members))
-        q0 = np.concatenate([start_configurations(resolved, rounds, v.c0) for v in members])
-        out = engine.run(pl.make(members[0].robot, members[0].options), q0, targets,
-                         Params.stack([v.params for v in members], n, dtype),
-                         settings, on_chunk=on_chunk, on_compile=on_compile)
-        for k, v in enumerate(members):
-            part = pl.Outcome(*(a[k * n:(k + 1) * n] for a in out))
-            frames.append(results.outcome_rows(resolved.config.seed, v.name, ts, part,
-                                               resolved.robot.n_segments))
-    return pd.concat(frames, ignore_index=True)
+    starts = [start_configurations(resolved, rounds, v.c0) for v in resolved.variants]
+    planned = plan_lanes(resolved.variants, ts.targets, starts, resolved.dtype,
+                         settings(resolved), on_chunk=on_chunk, on_compile=on_compile)
+    return pd.concat([results.outcome_rows(resolved.config.seed, v.name, ts, p.outcome,
+                                           resolved.robot.n_segments)
+                      for v, p in zip(resolved.variants, planned)], ignore_index=True)
 
 
 def record_trajectories(resolved: Resolved, runs: pd.DataFrame,
@@ -105,23 +159,16 @@ def record_trajectories(resolved: Resolved, runs: pd.DataFrame,
     ts = round_targets(resolved, rounds)
     final = runs.set_index(["variant", "round"])["status"]
     chosen = tuple(v for v in resolved.variants if v.name in names)
-    settings = engine.settings(resolved.config.engine)
-    n = len(rounds)
-    frames: dict[str, list] = {v.name: [] for v in chosen}
-    for group in group_variants(chosen):
-        members = [chosen[i] for i in group]
-        q0 = np.concatenate([start_configurations(resolved, rounds, v.c0) for v in members])
-        _, traj = engine.record(pl.make(members[0].robot, members[0].options), q0,
-                                engine.tile(ts.targets, len(members)),
-                                Params.stack([v.params for v in members], n, resolved.dtype),
-                                settings, on_compile=on_compile)
-        for k, v in enumerate(members):
-            for i, r in enumerate(rounds):
-                lane = pl.Trajectory(*(a[k * n + i] for a in traj))
-                frames[v.name].append(results.trajectory_rows(v.name, int(r), lane,
-                                                              final[(v.name, int(r))],
-                                                              resolved.robot.n_segments))
-    return pd.concat([f for v in chosen for f in frames[v.name]], ignore_index=True)
+    starts = [start_configurations(resolved, rounds, v.c0) for v in chosen]
+    planned = plan_lanes(chosen, ts.targets, starts, resolved.dtype, settings(resolved),
+                         record=True, on_compile=on_compile)
+    frames = []
+    for v, p in zip(chosen, planned):
+        for i, r in enumerate(rounds):
+            lane = pl.Trajectory(*(a[i] for a in p.trajectory))
+            frames.append(results.trajectory_rows(v.name, int(r), lane, final[(v.name, int(r))],
+                                                  resolved.robot.n_segments))
+    return pd.concat(frames, ignore_index=True)
 
 
 # ------------------------------------------------------------------------------ parts
@@ -166,22 +213,34 @@ def compile_reporter(progress: bool) -> Callable | None:
     return report
 
 
-def _run_parts(resolved: Resolved, out: Path, manifest: dict, progress: bool) -> None:
-    """Compute and store every part the manifest does not list yet.
+def compute_parts(resolved: Resolved, out: Path, resume: bool, progress: bool,
+                  shard: tuple[int, int] | None = None,
+                  parts: Sequence[int] | None = None) -> tuple[dict, dict]:
+    """The one part loop: open (or reopen, ``resume``) the folder's manifest -- the run's,
+    or shard ``shard``'s (``storage.open_run``) -- and compute and record every part of
+    ``parts`` (default: all) it does not list yet; returns the manifest and the run's
+    metadata (``results.describe``; a shard's manifest keeps a copy for the merge).
 
+    A listed part found missing or corrupt is recomputed with a ``RecomputedPart``
+    warning naming it. Progress (stderr): a bar on a terminal, else one line per part.
     Environment (test only): ``JAXCR_TEST_CHUNK_DELAY=<seconds>`` sleeps after each
     written part so tests can interrupt a run between parts.
     """
-    total = n_parts(resolved)
-    done = storage.finished_parts(manifest)
+    report = lambda line: warnings.warn(line, RecomputedPart, stacklevel=4)  # noqa: E731
+    meta = results.describe(resolved)
+    manifest = storage.open_run(out, resolved.digest, n_parts(resolved), resume, report,
+                                shard=shard, metadata=meta)
+    todo = range(n_parts(resolved)) if parts is None else parts
+    done = storage.finished_parts(manifest) & set(todo)
     delay = float(os.environ.get("JAXCR_TEST_CHUNK_DELAY", "0") or 0)
-    bar, lines = _progress(progress, total, len(done))
+    name = "" if shard is None else f"shard {shard[0]}/{shard[1]}: "
+    bar, lines = _progress(progress, len(todo), len(done))
     if done and progress:
-        print(f"resuming {out}: {len(done)} of {total} parts already done",
+        print(f"resuming {out}: {name}{len(done)} of {len(todo)} parts already done",
               file=sys.stderr, flush=True)
     try:
         for index, rounds in enumerate(part_rounds(resolved)):
-            if index in done:
+            if index not in todo or index in done:
                 continue
             t0 = time.perf_counter()
             cb = lambda k, n: bar.set_postfix_str(f"lanes done {k}/{n}")  # noqa: E731
@@ -189,12 +248,13 @@ def _run_parts(resolved: Resolved, out: Path, manifest: dict, progress: bool) ->
             storage.record_part(out, manifest, index, df)
             bar.update(1)
             if lines:
-                print(f"part {index + 1}/{total}: {len(df)} rows, "
+                print(f"{name}part {index + 1}/{n_parts(resolved)}: {len(df)} rows, "
                       f"{time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
             if delay > 0:
                 time.sleep(delay)
     finally:
         bar.close()
+    return manifest, meta
 
 
 def finish(resolved: Resolved, out: Path, manifest: dict, meta: dict,
@@ -250,8 +310,5 @@ def run(resolved: Resolved, out_dir: str | Path, resume: bool = False,
 
 
 def _write(resolved: Resolved, out: Path, resume: bool, progress: bool) -> pd.DataFrame:
-    meta = results.describe(resolved)
-    report = lambda line: warnings.warn(line, RecomputedPart, stacklevel=3)  # noqa: E731
-    manifest = storage.open_run(out, resolved.digest, n_parts(resolved), resume, report)
-    _run_parts(resolved, out, manifest, progress)
+    manifest, meta = compute_parts(resolved, out, resume, progress)
     return finish(resolved, out, manifest, meta, progress)

@@ -189,10 +189,15 @@ def configure(precision: str = "float64", cpu_fma: bool = False,
     return Runtime(bool(jax.config.jax_enable_x64), no_fma, folder, devices)
 
 
-def configure_engine(precision: str, engine) -> Runtime:
-    """``configure`` from a config's ``engine`` section (``config.Engine``)."""
+def configure_engine(precision: str, engine, cpu_devices: int | None = None) -> Runtime:
+    """``configure`` from a config's ``engine`` section (``config.Engine``): the one
+    reader of its process half (``cpu_fma``, ``compilation_cache``,
+    ``compilation_cache_dir``, ``cpu_devices``; the scheduling half is
+    ``runner.settings``'s). ``cpu_devices`` overrides the section's when it sets none (a
+    Ray worker's own CPUs)."""
+    devices = engine.cpu_devices or cpu_devices
     return configure(precision, engine.cpu_fma, engine.compilation_cache,
-                     engine.compilation_cache_dir, engine.cpu_devices)
+                     engine.compilation_cache_dir, devices)
 
 
 @contextlib.contextmanager

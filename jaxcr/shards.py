@@ -1,11 +1,13 @@
 """Shards: one run's rounds split over processes or hosts that write one folder, then merged.
 
 A run of ``P`` parts (``chunk_size`` rounds each) is split into ``N`` shards; shard ``I``
-(0-based) computes the contiguous block of parts ``shard_parts(P, I, N)``. Every shard
-writes only its own files, so several writers share the folder safely::
+(0-based) computes the contiguous block of parts ``shard_parts(P, I, N)`` with the run's
+own part loop (``runner.compute_parts``). Every shard writes only its own files, so
+several writers share the folder safely (the file layout is ``jaxcr.storage``'s)::
 
-    shards/shard-0001-of-0003.json   its manifest: config digest, code version, run
-                                     metadata, its finished parts (rows, sha256)
+    shards/shard-0001-of-0003.json   its manifest (``storage.new_manifest``): config
+                                     digest, code version, run metadata, its finished
+                                     parts (rows, sha256)
     shards/.lock-0001-of-0003        held (flock) by the process running that shard
     parts/part-00004.parquet         the parts of its block (global part indices)
 
@@ -20,12 +22,8 @@ A shard killed midway is rerun with ``--resume`` and continues from its finished
 
 from __future__ import annotations
 
-import contextlib
-import json
-import os
 import re
 import sys
-import time
 from pathlib import Path
 from typing import NamedTuple
 
@@ -34,14 +32,7 @@ import pandas as pd
 
 from jaxcr import results, runner, storage
 from jaxcr import config as cfg
-
-SHARDS = "shards"
-_NAME = re.compile(r"^shard-(\d{4})-of-(\d{4})\.json$")
-
-
-class MergeError(ValueError):
-    """A sharded folder that cannot be merged (one line for the user)."""
-
+from jaxcr.errors import MergeError
 
 class Shard(NamedTuple):
     """Shard ``index`` (0-based) of ``count``."""
@@ -55,7 +46,7 @@ class Shard(NamedTuple):
 
     @property
     def stem(self) -> str:
-        return f"{self.index:04d}-of-{self.count:04d}"
+        return storage.shard_stem(self)
 
 
 def parse_shard(text: str) -> Shard:
@@ -74,25 +65,9 @@ def shard_parts(n_parts: int, shard: Shard) -> range:
     return range(lo, hi)
 
 
-def manifest_path(out: Path, shard: Shard) -> Path:
-    return Path(out) / SHARDS / f"shard-{shard.stem}.json"
-
-
 def read_shard_manifests(out: Path) -> dict[Shard, dict]:
     """Every readable shard manifest of the folder, by shard."""
-    found = {}
-    folder = Path(out) / SHARDS
-    if folder.is_dir():
-        for p in sorted(folder.iterdir()):
-            m = _NAME.match(p.name)
-            if m:
-                with contextlib.suppress(OSError, ValueError):
-                    found[Shard(int(m[1]), int(m[2]))] = json.loads(p.read_text())
-    return found
-
-
-def _code(meta: dict) -> dict:
-    return {k: meta.get(k) for k in ("jaxcr_version", "git_commit", "git_dirty")}
+    return {Shard(*k): m for k, m in storage.shard_manifests(out).items()}
 
 
 def check_shard_dir(out: Path, digest: str, shard: Shard, resume: bool) -> None:
@@ -121,47 +96,23 @@ def check_shard_dir(out: Path, digest: str, shard: Shard, resume: bool) -> None:
 
 def run_shard(resolved: cfg.Resolved, out_dir: str | Path, shard: Shard,
               resume: bool = False, progress: bool = True) -> int:
-    """Compute shard ``shard`` of ``resolved`` into ``out_dir``; returns its part count.
-
-    Holds the shard's own lock while it runs; writes only its parts and its manifest.
-    Environment (test only): ``JAXCR_TEST_CHUNK_DELAY=<seconds>`` sleeps after each part.
-    """
+    """Compute shard ``shard`` of ``resolved`` into ``out_dir`` (``runner.compute_parts``
+    over its block of parts); returns its part count. Holds the shard's own lock while
+    it runs; writes only its parts and its manifest."""
     out = Path(out_dir)
     check_shard_dir(out, resolved.digest, shard, resume)
-    (out / SHARDS).mkdir(parents=True, exist_ok=True)
-    with storage.claim(out, lock=f"{SHARDS}/.lock-{shard.stem}"):
+    (out / storage.SHARDS).mkdir(parents=True, exist_ok=True)
+    with storage.claim(out, lock=storage.shard_lock(shard)):
         check_shard_dir(out, resolved.digest, shard, resume)  # again, as the writer
-        path = manifest_path(out, shard)
-        meta = results.describe(resolved)
-        total = runner.n_parts(resolved)
-        mine = shard_parts(total, shard)
-        manifest = None
-        if resume:
-            with contextlib.suppress(OSError, ValueError):
-                manifest = json.loads(path.read_text())
-        if manifest is None:
-            manifest = {"config_hash": resolved.digest, "shard": list(shard), "n_parts": total,
-                        "parts": {}, "complete": False, "metadata": meta, "code": _code(meta)}
-        manifest["parts"] = storage.intact_parts(out, manifest["parts"])
-        manifest["complete"] = False
-        storage.write_json(path, manifest)
-        (out / storage.PARTS).mkdir(exist_ok=True)
-        delay = float(os.environ.get("JAXCR_TEST_CHUNK_DELAY", "0") or 0)
-        t0 = time.perf_counter()
-        for index, rounds in enumerate(runner.part_rounds(resolved)):
-            if index not in mine or str(index) in manifest["parts"]:
-                continue
-            df = runner.plan_rounds(resolved, rounds)
-            manifest["parts"][str(index)] = storage.write_part(out, index, df)
-            storage.write_json(path, manifest)
-            if progress:
-                print(f"shard {shard.label}: part {index + 1} ({len(manifest['parts'])} of "
-                      f"{len(mine)}) in {time.perf_counter() - t0:.1f} s", file=sys.stderr,
-                      flush=True)
-            if delay > 0:
-                time.sleep(delay)
+        mine = shard_parts(runner.n_parts(resolved), shard)
+        if not len(mine) and progress:
+            print(f"shard {shard.label}: no parts (the run has {runner.n_parts(resolved)} "
+                  f"parts of chunk_size {resolved.config.chunk_size} rounds for "
+                  f"{shard.count} shards)", file=sys.stderr, flush=True)
+        manifest, _ = runner.compute_parts(resolved, out, resume, progress, shard=shard,
+                                           parts=mine)
         manifest["complete"] = True
-        storage.write_json(path, manifest)
+        storage.write_manifest(out, manifest)
     return len(mine)
 
 
@@ -170,7 +121,8 @@ def stored_config(out_dir: str | Path) -> cfg.Config:
     set-up); ``MergeError`` if there is none or it is unreadable."""
     found = read_shard_manifests(Path(out_dir)) if Path(out_dir).is_dir() else {}
     if not found:
-        raise MergeError(f"--merge: {out_dir} holds no shard manifests ({SHARDS}/shard-*.json)")
+        raise MergeError(f"--merge: {out_dir} holds no shard manifests "
+                         f"({storage.SHARDS}/shard-*.json)")
     try:
         return results.config_from_metadata(found[min(found)].get("metadata", {}), "--merge")
     except results.ResultsError as exc:
@@ -186,10 +138,11 @@ def merge(out_dir: str | Path) -> pd.DataFrame:
         raise MergeError(f"--merge: {out} is not a directory")
     found = read_shard_manifests(out)
     if not found:
-        raise MergeError(f"--merge: {out} holds no shard manifests ({SHARDS}/shard-*.json)")
+        raise MergeError(f"--merge: {out} holds no shard manifests "
+                         f"({storage.SHARDS}/shard-*.json)")
     with storage.claim(out):
         for shard in found:  # no shard may still be running
-            with storage.claim(out, lock=f"{SHARDS}/.lock-{shard.stem}", what="--merge"):
+            with storage.claim(out, lock=storage.shard_lock(shard), what="--merge"):
                 pass
         return _merge(out, found)
 
@@ -204,7 +157,8 @@ def _merge(out: Path, found: dict[Shard, dict]) -> pd.DataFrame:
         m = found.get(shard)
         if m is None:
             raise MergeError(f"--merge: shard {shard.label} is missing (no "
-                             f"{SHARDS}/shard-{shard.stem}.json); run it with --shard {shard.label}")
+                             f"{storage.SHARDS}/shard-{shard.stem}.json); run it with "
+                             f"--shard {shard.label}")
         if m.get("config_hash") != first.get("config_hash"):
             raise MergeError(f"--merge: shard {shard.label} ran a different config (hash "
                              f"{str(m.get('config_hash'))[:12]}, shard {min(found).label}: "

@@ -7,6 +7,9 @@ Layout of an output directory::
 
     .lock                    held (flock) by the one process writing the folder, while it does
     manifest.json            config hash + finished parts (rows, sha256), rewritten atomically
+    shards/shard-0001-of-0003.json  a shard's manifest instead (``jaxcr.shards``): the same
+                             keys plus its shard, the run's metadata and code version
+    shards/.lock-0001-of-0003        held by the process running that shard
     parts/part-00000.parquet one chunk of rounds, all variants
     runs.parquet             all parts, sorted (written last)
     trajectories.parquet     per-step records (when configured)
@@ -26,23 +29,25 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from jaxcr.errors import OutDirError
+
 MANIFEST = "manifest.json"
 PARTS = "parts"
+SHARDS = "shards"
+_SHARD_NAME = re.compile(r"^shard-(\d{4})-of-(\d{4})\.json$")
 LOCK = ".lock"
 _TMP_PREFIX = ".tmp-"
 
-
-class OutDirError(ValueError):
-    """The output directory cannot be used for this run (one line for the user)."""
 
 
 # ------------------------------------------------------------------------------ atomic writes
@@ -116,22 +121,66 @@ def part_name(index: int) -> str:
     return f"{PARTS}/part-{index:05d}.parquet"
 
 
-def read_manifest(out_dir: str | Path) -> dict | None:
-    """The manifest of ``out_dir`` or None (missing or unreadable)."""
+def shard_stem(shard: tuple[int, int]) -> str:
+    """``"0001-of-0003"``: the name part of shard ``(index, count)``'s files."""
+    return f"{shard[0]:04d}-of-{shard[1]:04d}"
+
+
+def manifest_path(out_dir: str | Path, shard: Sequence[int] | None = None) -> Path:
+    """Where a run's manifest lives: ``manifest.json``, or for shard ``(index, count)``
+    ``shards/shard-IIII-of-NNNN.json``."""
+    if shard is None:
+        return Path(out_dir) / MANIFEST
+    return Path(out_dir) / SHARDS / f"shard-{shard_stem(tuple(shard))}.json"
+
+
+def shard_lock(shard: tuple[int, int]) -> str:
+    """The lock file (relative to the folder) held by the process running ``shard``."""
+    return f"{SHARDS}/.lock-{shard_stem(shard)}"
+
+
+def read_manifest(out_dir: str | Path, shard: Sequence[int] | None = None) -> dict | None:
+    """The manifest of ``out_dir`` (or of its shard ``shard``) or None (missing or
+    unreadable)."""
     try:
-        return json.loads((Path(out_dir) / MANIFEST).read_text())
+        return json.loads(manifest_path(out_dir, shard).read_text())
     except (OSError, ValueError):
         return None
 
 
+def shard_manifests(out_dir: str | Path) -> dict[tuple[int, int], dict]:
+    """Every readable shard manifest of the folder, by ``(index, count)``."""
+    found = {}
+    folder = Path(out_dir) / SHARDS
+    if folder.is_dir():
+        for p in sorted(folder.iterdir()):
+            m = _SHARD_NAME.match(p.name)
+            if m:
+                with contextlib.suppress(OSError, ValueError):
+                    found[(int(m[1]), int(m[2]))] = json.loads(p.read_text())
+    return found
+
+
 def write_manifest(out_dir: str | Path, manifest: dict) -> None:
-    """Rewrite the manifest atomically."""
-    write_json(Path(out_dir) / MANIFEST, manifest)
+    """Rewrite the manifest atomically (a shard's in its own file: ``manifest_path``)."""
+    write_json(manifest_path(out_dir, manifest.get("shard")), manifest)
 
 
-def new_manifest(config_hash: str, n_parts: int) -> dict:
-    """An empty manifest for a run of ``n_parts`` parts."""
-    return {"config_hash": config_hash, "n_parts": n_parts, "parts": {}, "complete": False}
+#: The metadata keys that name the code a run ran (a merge refuses shards of mixed code).
+CODE_KEYS = ("jaxcr_version", "git_commit", "git_dirty")
+
+
+def new_manifest(config_hash: str, n_parts: int, shard: tuple[int, int] | None = None,
+                 metadata: dict | None = None) -> dict:
+    """An empty manifest for a run of ``n_parts`` parts: ``config_hash``, ``n_parts``,
+    ``parts`` (index -> file, rows, sha256), ``complete``. A shard's also holds ``shard``
+    ``[index, count]``, the run's ``metadata`` and its ``code`` (``CODE_KEYS``)."""
+    manifest = {"config_hash": config_hash, "n_parts": n_parts, "parts": {}, "complete": False}
+    if shard is not None:
+        meta = metadata or {}
+        manifest.update(shard=list(shard), metadata=meta,
+                        code={k: meta.get(k) for k in CODE_KEYS})
+    return manifest
 
 
 def write_json(path: str | Path, data: dict) -> None:
@@ -250,26 +299,30 @@ def check_out_dir(out_dir: str | Path, config_hash: str, resume: bool,
 
 
 def open_run(out_dir: str | Path, config_hash: str, n_parts: int, resume: bool,
-             report: Callable[[str], None] | None = None) -> dict:
-    """Create or reopen ``out_dir`` (call ``check_out_dir`` first); returns the manifest.
+             report: Callable[[str], None] | None = None,
+             shard: tuple[int, int] | None = None, metadata: dict | None = None) -> dict:
+    """Create or reopen ``out_dir`` (call ``check_out_dir`` first); returns the manifest
+    (the run's, or shard ``shard``'s, made with ``metadata``: ``new_manifest``).
 
     On resume, parts whose file is missing or whose sha256 differs from the manifest are
-    dropped (they will be recomputed; ``report`` gets one line naming each), and files in
-    ``parts/`` that the manifest does not list (or leftover temp files) are removed.
+    dropped (they will be recomputed; ``report`` gets one line naming each). An unsharded
+    run also removes files in ``parts/`` that its manifest does not list and leftover
+    temp files; a shard leaves them (other shards write beside it).
     """
     out = Path(out_dir)
     (out / PARTS).mkdir(parents=True, exist_ok=True)
-    manifest = read_manifest(out) if resume else None
+    manifest = read_manifest(out, shard) if resume else None
     if manifest is None or manifest.get("config_hash") != config_hash:
-        manifest = new_manifest(config_hash, n_parts)
+        manifest = new_manifest(config_hash, n_parts, shard, metadata)
     good = intact_parts(out, manifest["parts"], report)
     manifest["parts"] = good
     manifest["complete"] = False
-    listed = {Path(e["file"]).name for e in good.values()}
-    stray = [p for p in out.iterdir() if p.name.startswith(_TMP_PREFIX)]
-    for path in list((out / PARTS).iterdir()) + stray:
-        if path.is_file() and path.name not in listed:
-            path.unlink()
+    if shard is None:
+        listed = {Path(e["file"]).name for e in good.values()}
+        stray = [p for p in out.iterdir() if p.name.startswith(_TMP_PREFIX)]
+        for path in list((out / PARTS).iterdir()) + stray:
+            if path.is_file() and path.name not in listed:
+                path.unlink()
     write_manifest(out, manifest)
     return manifest
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from jaxcr import shards
+from jaxcr import shards, storage
 
 ROOT = Path(__file__).resolve().parents[1]
 #: 12 rounds in 3 parts of 4, short plans
@@ -85,7 +85,7 @@ def test_killed_shard_resumes_to_the_same_rows(runs, env, tmp_path):
     for i in (0, 2):
         done(cli(*RUN, "--shard", f"{i}/3", "--out", out, env=env))
     slow = cli(*RUN, "--shard", "1/3", "--out", out, env={**env, "JAXCR_TEST_CHUNK_DELAY": "30"})
-    path = shards.manifest_path(out, shards.Shard(1, 3))
+    path = storage.manifest_path(out, shards.Shard(1, 3))
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline:
         try:

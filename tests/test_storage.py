@@ -145,3 +145,24 @@ def test_resume_reports_each_dropped_part(tmp_path):
     storage.open_run(tmp_path, "h", 2, resume=True, report=lines.append)
     assert lines == [f"{tmp_path / storage.part_name(0)}: does not match its sha256 in "
                      "manifest.json (corrupt or changed); recomputing part 0"]
+
+
+def test_a_shard_manifest_lives_in_its_own_file_and_spares_other_shards_parts(tmp_path):
+    """``open_run`` of a shard writes ``shards/shard-IIII-of-NNNN.json`` (with the run's
+    metadata and code version) and leaves parts it does not list: other shards' parts."""
+    other = storage.write_part(tmp_path, 5, frame())  # another shard's finished part
+    meta = {"jaxcr_version": "1", "git_commit": "abc", "git_dirty": False, "seed": 0}
+    m = storage.open_run(tmp_path, "h", 6, resume=False, shard=(1, 3), metadata=meta)
+    path = storage.manifest_path(tmp_path, (1, 3))
+    assert path == tmp_path / "shards" / "shard-0001-of-0003.json"
+    assert json.loads(path.read_text()) == m
+    assert m["shard"] == [1, 3] and m["metadata"] == meta
+    assert m["code"] == {"jaxcr_version": "1", "git_commit": "abc", "git_dirty": False}
+    assert (tmp_path / other["file"]).is_file() and not (tmp_path / storage.MANIFEST).exists()
+    storage.record_part(tmp_path, m, 2, frame())
+    assert storage.read_manifest(tmp_path, (1, 3))["parts"]["2"]["rows"] == 3
+    assert set(storage.shard_manifests(tmp_path)) == {(1, 3)}
+    # an unsharded run's manifest has none of the shard keys, and cleans unlisted parts
+    run = storage.open_run(tmp_path, "h", 6, resume=False)
+    assert set(run) == {"config_hash", "n_parts", "parts", "complete"}
+    assert not (tmp_path / other["file"]).exists()

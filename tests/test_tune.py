@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from jaxcr import config as cfg
-from jaxcr import es, objectives, results, tune
+from jaxcr import es, results, tune
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "tune_smoke.yaml"
@@ -43,20 +43,6 @@ def test_pgpe_recovers_the_optimum_of_a_noisy_quadratic():
 def test_centered_ranks_are_monotone_and_centred():
     r = es.centered_ranks(jnp.array([3.0, -1.0, 10.0, 0.5]))
     np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
-
-
-def test_objectives_by_hand():
-    ok = np.array([[[True, True, False, True]]])  # (M=1, V=1, R=4)
-    m = objectives.population_metrics(
-        ok, np.array([[[False, True, False, False]]]), np.array([[[True, False, False, False]]]),
-        np.array([[[0.1, 0.2, 9.0, 0.3]]]), np.array([[[10, 20, 500, 30]]]), np.zeros((1, 1, 4)))
-    assert m.success_rate[0, 0] == 0.75 and m.collision_free_rate[0, 0] == 0.5
-    assert m.encircled_rate[0, 0] == 0.25  # the planner's outcome, counted as it is
-    np.testing.assert_allclose([m.axis_error[0, 0], m.steps[0, 0]], [0.2, 20.0])
-    d = objectives.paper_distance(m, np.array([[0.70, 0.25, 25.0]]))
-    np.testing.assert_allclose(d, [0.05 / 0.05 + 0.05 / 0.05 + 5 / 20])
-    loss = objectives.planner_loss(m, objectives.PlannerWeights())
-    np.testing.assert_allclose(loss, [0.75 + 0.5 * 0.5 + 0.1 * 0.2 + 0.1 * 0.2])
 
 
 def test_space_maps_log_and_linear_coordinates():
