@@ -288,8 +288,8 @@ def _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, para
         out = engine.run(planner, q0, ts.targets, pars)
         runs = results.outcome_rows(0, v.name, ts, out, v.robot.n_segments)
         traj = None
-        if record:
-            rec = pl.Trajectory(*(np.asarray(x) for x in planner.rollout(q0, ts.targets, pars)))
+        if record:  # the records of the same plans (engine.record: planner.rollout's)
+            rec = engine.record(planner, q0, ts.targets, pars)[1]
             traj = pd.concat([
                 results.trajectory_rows(v.name, i, pl.Trajectory(*(x[i] for x in rec)),
                                         runs["status"].iloc[i], v.robot.n_segments)

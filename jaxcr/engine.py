@@ -21,6 +21,7 @@ flag: every plan's arithmetic is the same whatever batch it runs in).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import time
@@ -73,11 +74,6 @@ class Settings(NamedTuple):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
         return self
-
-
-def settings(engine_config) -> Settings:
-    """``Settings`` of a config's ``engine`` section (``config.Engine``)."""
-    return Settings(slots=engine_config.slots, chunk_steps=engine_config.chunk_steps)
 
 
 def tile(tree, times: int):
@@ -186,7 +182,14 @@ def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool):
     return advance, finish
 
 
-@functools.lru_cache(maxsize=None)
+#: Compiled loops ``_programs`` keeps (least recently used dropped first): a run and a
+#: recording loop for each planner ``planner.make`` keeps (``planner.CACHE_SIZE``), so a
+#: run's planners never recompile between its parts, while a long session that sweeps
+#: many options does not hold every program for the process's life.
+PROGRAM_CACHE_SIZE = 2 * pl.CACHE_SIZE
+
+
+@functools.lru_cache(maxsize=PROGRAM_CACHE_SIZE)
 def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool):
     """The jitted ``advance`` and ``finish`` of one (lane functions, cadence, devices)."""
     advance = _device_loop(lane, chunk_steps, recording)[0]
@@ -201,9 +204,10 @@ def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool):
             _outcome(lane, devices))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.lru_cache(maxsize=pl.CACHE_SIZE)
 def _outcome(lane: pl.Lane, devices: tuple):
-    """The jitted ``finish`` (recording or not: one program)."""
+    """The jitted ``finish`` (recording or not: one program; one per planner that
+    ``planner.make`` keeps, ``planner.CACHE_SIZE``)."""
     finish = _device_loop(lane, 1, False)[1]
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("lanes",))
@@ -229,32 +233,38 @@ class _Compiled:
         if program is None:
             if on_compile is not None:
                 on_compile(self.name, None)
-            hits = _cache_hits()
-            t0 = time.perf_counter()
-            lowered = self.fn.lower(*args)  # tracing: not cached between processes
-            t1 = time.perf_counter()
-            program = lowered.compile()
+            with _cache_hits() as hits:
+                t0 = time.perf_counter()
+                lowered = self.fn.lower(*args)  # tracing: not cached between processes
+                t1 = time.perf_counter()
+                program = lowered.compile()
             self.programs[key] = program
             if on_compile is not None:
-                on_compile(self.name, (time.perf_counter() - t0, _cache_hits() > hits,
-                                       t1 - t0))
+                on_compile(self.name, (time.perf_counter() - t0, hits[0] > 0, t1 - t0))
         return program(*args)
 
 
-_HITS = [0]
+#: The event ``jax.monitoring`` records when a program is loaded from the persistent
+#: compilation cache.
+CACHE_HIT_EVENT = "/jax/compilation_cache/cache_hits"
 
 
-def _count_hit(event: str, **_) -> None:
-    if event == "/jax/compilation_cache/cache_hits":
-        _HITS[0] += 1
+@contextlib.contextmanager
+def _cache_hits():
+    """Count the programs loaded from the persistent compilation cache inside the block:
+    yields a one-element list that the count goes to. The ``jax.monitoring`` listener is
+    registered on entry and unregistered on exit (nothing is registered at import)."""
+    hits = [0]
 
+    def count(event: str, **_) -> None:
+        if event == CACHE_HIT_EVENT:
+            hits[0] += 1
 
-jax.monitoring.register_event_listener(_count_hit)
-
-
-def _cache_hits() -> int:
-    """Programs loaded from the persistent compilation cache so far in this process."""
-    return _HITS[0]
+    jax.monitoring.register_event_listener(count)
+    try:
+        yield hits
+    finally:
+        jax.monitoring.unregister_event_listener(count)
 
 
 def _placer(devices: tuple) -> Callable:
@@ -359,15 +369,10 @@ def run(
                   False)[0]
 
 
-def record(
-    planner: pl.Planner,
-    q0: np.ndarray,
-    targets: tg.Target,
-    params: Params,
-    settings: Settings = Settings(),
-    devices: list | None = None,
-    on_compile: Callable[[str, tuple | None], None] | None = None,
-) -> tuple[pl.Outcome, pl.Trajectory]:
+def record(planner: pl.Planner, q0: np.ndarray, targets: tg.Target, params: Params,
+           settings: Settings = Settings(), devices: list | None = None,
+           on_compile: Callable[[str, tuple | None], None] | None = None,
+           ) -> tuple[pl.Outcome, pl.Trajectory]:
     """``run`` that also records every step: ``(Outcome (B), Trajectory (B, T))``, numpy,
     ``T = max_steps + 1``, the same records as ``planner.rollout`` (after a plan stops,
     its last configuration repeats with the final status)."""

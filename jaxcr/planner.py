@@ -10,19 +10,26 @@ gymnax wraps each environment's ``step_env`` in a generic ``step``:
   ``max_steps`` or on a non-finite update, freeze finished lanes, track the minimum
   clearance, joint-limit hits and the largest step. ``advance`` loops it in a
   ``lax.while_loop``; ``plan`` is one whole plan; ``rollout`` records every step.
-* ``make(robot, options)``: the functions of one (robot, options) as a ``Planner``
-  NamedTuple of pure functions closed over the static settings (in the manner of optax's
-  ``GradientTransformation``), built once per (robot, options): the one-lane functions
-  (``Planner.lane``) that ``jaxcr.engine`` vectorises and runs over a batch of lanes, and
-  simple jitted ``vmap`` batch functions.
+* ``make(robot, options)``: the one-lane functions of one (robot, options) as a
+  ``Planner`` NamedTuple closed over the static settings (in the manner of optax's
+  ``GradientTransformation``; each function typed by a ``Protocol``: ``LaneInit``,
+  ``LaneStep``, ``LaneOutcome``, ``LaneRecord``), built once per (robot, options):
+  ``Planner.lane``, which ``jaxcr.engine`` vectorises and runs over a batch of lanes
+  (``engine.run``, ``engine.record``). For a simple batch without the engine, ``jax.vmap``
+  ``plan`` or ``rollout``.
 
 No host callbacks inside the loop.
+
+Length: one module because its three layers are one contract -- ``PlanState``,
+``Outcome`` and ``Trajectory`` are read and written by ``physics``, ``step`` and the
+``Lane`` functions together, and splitting them would spread one state machine over
+files.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Callable, NamedTuple
+from typing import NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
@@ -85,53 +92,54 @@ class PlanState:
 
 
 class Outcome(NamedTuple):
-    """What one finished plan reports (per lane; a batch adds a leading axis).
+    """What one finished plan reports (per lane; a batch adds a leading axis). The
+    fields are in the order of the ``runs.parquet`` columns they fill.
 
     Attributes:
       status: int32 status code (``STATUS_NAMES[status]`` names it).
       steps: planning steps taken (eq. 35 updates).
       success: the stop test stopped the plan: the paper's ``||P_A P_E|| < 2 r_tar``
         (eq. 24), or with ``stop_test="encircled"`` (ours) ``caging.stop``.
+      encircled: ``metrics.encircled`` of the plan (swept path and self-contact clear,
+        sideways escape blocked at the end).
       axis_error: ``xi_err,ave`` of eq. (36) at the final configuration.
       final_gap: ``||P_A P_E||`` at the final configuration (m).
       min_clearance: smallest link-to-target clearance over the plan (m).
+      swept_clearance, self_clearance: as in ``PlanState``.
       collided: the swept path may touch the target, or the arm itself
         (``swept_clearance < 0`` or ``self_clearance < 0``).
       hit_limit: a step was cut by the joint limits.
       max_dq: largest single-step ``max |delta q|`` (rad).
       enveloping_angle: angle the grasping segments sweep around the axis (rad).
       plane_offset: mean axial offset of the grasping segments from ``O_tar`` (m).
-      start_clearance, exit_clearance, backtracks, stalls, swept_clearance,
-        self_clearance: as in ``PlanState``.
       opening: the sideways opening of the final configuration (m; ``metrics.sideways``).
       blocked: the final grasping segments block the target's sideways escape.
       axial_escape: the target can slide out of the final configuration along its axis.
-      encircled: ``metrics.encircled`` of the plan (swept path and self-contact clear,
-        sideways escape blocked at the end).
-      q: ``(2S,)`` final configuration (rad).
+      start_clearance, exit_clearance, backtracks, stalls: as in ``PlanState``.
+    q: ``(2S,)`` final configuration (rad).
     """
 
     status: jnp.ndarray
     steps: jnp.ndarray
     success: jnp.ndarray
+    encircled: jnp.ndarray
     axis_error: jnp.ndarray
     final_gap: jnp.ndarray
     min_clearance: jnp.ndarray
+    swept_clearance: jnp.ndarray
+    self_clearance: jnp.ndarray
     collided: jnp.ndarray
     hit_limit: jnp.ndarray
     max_dq: jnp.ndarray
     enveloping_angle: jnp.ndarray
     plane_offset: jnp.ndarray
+    opening: jnp.ndarray
+    blocked: jnp.ndarray
+    axial_escape: jnp.ndarray
     start_clearance: jnp.ndarray
     exit_clearance: jnp.ndarray
     backtracks: jnp.ndarray
     stalls: jnp.ndarray
-    swept_clearance: jnp.ndarray
-    self_clearance: jnp.ndarray
-    opening: jnp.ndarray
-    blocked: jnp.ndarray
-    axial_escape: jnp.ndarray
-    encircled: jnp.ndarray
     q: jnp.ndarray
 
 
@@ -436,51 +444,113 @@ def rollout(
 # ----------------------------------------------------------------- the batch functions
 
 
+class LaneInit(Protocol):
+    """``Lane.init``: a plan of one lane at ``q0`` that has not been observed yet
+    (``init_state``).
+
+    Args:
+      q0: ``(2S,)`` start configuration (rad).
+      target: the lane's ``Target`` (scalar ``radius``/``length``, ``(3,)`` ``centre``/``axis``).
+
+    Returns:
+      ``PlanState`` of one lane (``q`` ``(2S,)``, scalar counters, ``(n_links,)`` ``links``
+      and ``delta``).
+    """
+
+    def __call__(self, q0: jnp.ndarray, target: tg.Target) -> PlanState: ...
+
+
+class LaneStep(Protocol):
+    """``Lane.step``: one planning period of one lane (``observed_step``); a finished lane
+    is returned unchanged.
+
+    Args:
+      state: the lane's ``PlanState`` (as ``LaneInit`` returns it).
+      target: the lane's ``Target``. params: the lane's ``Params`` (scalar leaves).
+
+    Returns:
+      ``(PlanState, Observation)``: the state after the period, and what the period
+      observed at ``state.q`` (scalars, ``(n_links,)`` ``links``, ``fields.Forces``).
+    """
+
+    def __call__(self, state: PlanState, target: tg.Target,
+                 params: Params) -> tuple[PlanState, Observation]: ...
+
+
+class LaneOutcome(Protocol):
+    """``Lane.outcome``: the final metrics of one lane (``outcome``).
+
+    Args:
+      state: the lane's final ``PlanState``. target: the lane's ``Target``.
+
+    Returns:
+      ``Outcome`` of one lane (scalars, ``q`` ``(2S,)``).
+    """
+
+    def __call__(self, state: PlanState, target: tg.Target) -> Outcome: ...
+
+
+class LaneRecord(Protocol):
+    """``Lane.record``: one ``Trajectory`` record of one lane (``record``; no time axis).
+
+    Args:
+      state: the lane's ``PlanState`` before a step.
+      observation: what that step observed (``LaneStep``'s second output).
+
+    Returns:
+      ``Trajectory`` of scalars, ``q`` ``(2S,)``.
+    """
+
+    def __call__(self, state: PlanState, observation: Observation) -> Trajectory: ...
+
+
 class Lane(NamedTuple):
     """The pure one-lane functions of one (robot, options), closed over both.
 
     ``jaxcr.engine`` vectorises these (and nothing else), so any ``physics`` runs in it.
+    Shapes are one lane's (``jax.vmap`` adds the lane axis).
 
     Attributes:
-      init: ``(q0 (2S,), target) -> PlanState``.
-      step: ``(state, target, params) -> (PlanState, Observation)`` (``observed_step``).
-      outcome: ``(state, target) -> Outcome``.
-      record: ``(state, observation) -> Trajectory`` record (``record``).
+      init: ``(q0, target) -> PlanState`` (``LaneInit``).
+      step: ``(state, target, params) -> (PlanState, Observation)`` (``LaneStep``).
+      outcome: ``(state, target) -> Outcome`` (``LaneOutcome``).
+      record: ``(state, observation) -> Trajectory`` record (``LaneRecord``).
     """
 
-    init: Callable[..., PlanState]
-    step: Callable[..., tuple[PlanState, Observation]]
-    outcome: Callable[..., Outcome]
-    record: Callable[..., Trajectory]
+    init: LaneInit
+    step: LaneStep
+    outcome: LaneOutcome
+    record: LaneRecord
 
 
 class Planner(NamedTuple):
-    """The functions of one (robot, options): one lane's, and jitted batch functions
-    whose lanes are the leading axis.
+    """The functions of one (robot, options) (``make``).
 
     Attributes:
       robot, options: the static settings the functions close over.
-      lane: the pure one-lane functions (``Lane``) that ``jaxcr.engine`` vectorises.
-      init: ``(q0 (B, 2S), targets (B)) -> PlanState (B)``.
-      advance: ``(state (B), targets (B), params (B), n_steps int) -> PlanState (B)``,
-        at most ``n_steps`` steps per lane (``n_steps`` is traced: one compilation).
-      outcome: ``(state (B), targets (B)) -> Outcome (B)``.
-      rollout: ``(q0 (B, 2S), targets (B), params (B)) -> Trajectory (B, T)``.
+      lane: the pure one-lane functions (``Lane``) that ``jaxcr.engine`` vectorises and
+        runs over a batch of lanes (``engine.run``, ``engine.record``).
     """
 
     robot: Robot
     options: Options
     lane: Lane
-    init: Callable[..., PlanState]
-    advance: Callable[..., PlanState]
-    outcome: Callable[..., Outcome]
-    rollout: Callable[..., Trajectory]
 
 
-@functools.lru_cache(maxsize=None)
+#: Planners ``make`` keeps (least recently used dropped first). ``jaxcr.runner`` calls
+#: ``make`` once per (robot, options) group per part, so the cache must hold every group
+#: of a run (``configs/sweep.yaml``: 14), or each part would build new lane functions
+#: and ``jaxcr.engine`` would compile them again; a bound keeps a long session that
+#: sweeps many options from holding every planner (and, through ``engine``, every
+#: compiled program) for the process's life. ``engine`` and ``preflight`` size their
+#: caches of compiled programs from it.
+CACHE_SIZE = 32
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
 def make(robot: Robot, options: Options) -> Planner:
-    """The ``Planner`` of ``(robot, options)``: built once per hashable pair, so every
-    caller shares its compiled programs."""
+    """The ``Planner`` of ``(robot, options)``: built once per hashable pair (while in the
+    cache, ``CACHE_SIZE``), so every caller shares its compiled programs."""
     return Planner(
         robot=robot,
         options=options,
@@ -490,9 +560,4 @@ def make(robot: Robot, options: Options) -> Planner:
             outcome=lambda s, t: outcome(robot, s, t, options),
             record=record,
         ),
-        init=jax.jit(jax.vmap(lambda q, t: init_state(robot, q, t))),
-        advance=jax.jit(jax.vmap(
-            lambda s, t, p, n: advance(robot, s, t, p, options, n), in_axes=(0, 0, 0, None))),
-        outcome=jax.jit(jax.vmap(lambda s, t: outcome(robot, s, t, options))),
-        rollout=jax.jit(jax.vmap(lambda q, t, p: rollout(robot, q, t, p, options))),
     )

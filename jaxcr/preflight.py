@@ -198,7 +198,13 @@ def _lanes(params: Params, q0, targets, dtype):
     return q0, host_t, params.broadcast(q0.shape[0], dtype)
 
 
-@functools.lru_cache(maxsize=None)
+#: Compiled first-step functions each of ``_update_function`` and ``_period_function``
+#: keeps (least recently used dropped first): one per (robot, options) group of a run, as
+#: ``planner.make`` keeps its planners (``planner.CACHE_SIZE``).
+FUNCTION_CACHE_SIZE = planner.CACHE_SIZE
+
+
+@functools.lru_cache(maxsize=FUNCTION_CACHE_SIZE)
 def _update_function(robot: Robot, raw: Options):
     """jit(vmap) of the first update ``dt dQ(q)`` for lanes of (q, target, params):
     ``planner.physics``'s move with ``raw`` (``step_control="cap"``,
@@ -209,7 +215,7 @@ def _update_function(robot: Robot, raw: Options):
     return jax.jit(jax.vmap(one))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.lru_cache(maxsize=FUNCTION_CACHE_SIZE)
 def _period_function(robot: Robot, options: Options):
     """jit(vmap) of the first period ``planner.physics(robot, q, target, params, options,
     0)``: ``(max_j |q1_j - q_j|, finite)`` per lane, finite as the planner tests it

@@ -9,6 +9,7 @@ configuration is ``q = [q1x, q1y, ..., q4x, q4y]`` (2 numbers per segment).
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -19,9 +20,12 @@ from jaxcr import struct
 class Robot:
     """Geometry of the paper's robot. Lengths in metres, angles in radians.
 
-    Numeric leaves (differentiable, sweepable): ``q_max``, ``r_cr``,
-    ``cable_hole_radius``, ``disk_spacing``. Static fields fix the layout
-    (they decide array shapes and the key-point assignment to links).
+    A ``Robot`` is a static, hashable description: every field is static (part of the
+    pytree's treedef; the tree has no leaves), so each value is one compiled program
+    (``planner.make`` is cached on ``(robot, options)``; a ``jax.jit`` that takes a
+    ``Robot`` argument retraces per value). To sweep a robot number (``q_max``,
+    ``r_cr``, ...), use one variant per value; the numbers are not traced, and a
+    gradient with respect to them is not taken through a plan.
 
     Attributes:
       link_lengths: ``(h0, h1, ..., h_J)`` of one segment, ``J = joints_per_segment``;
@@ -37,12 +41,17 @@ class Robot:
     link_lengths: tuple[float, ...] = struct.static_field(default=(0.065, 0.13, 0.13, 0.065))
     n_segments: int = struct.static_field(default=4)
     key_points_per_segment: int = struct.static_field(default=30)
-    q_max: float = math.pi / 3
-    r_cr: float = 0.035
-    cable_hole_radius: float = 0.025
-    disk_spacing: float = 0.02
+    q_max: float = struct.static_field(default=math.pi / 3)
+    r_cr: float = struct.static_field(default=0.035)
+    cable_hole_radius: float = struct.static_field(default=0.025)
+    disk_spacing: float = struct.static_field(default=0.02)
 
     def __post_init__(self) -> None:
+        for name in ("q_max", "r_cr", "cable_hole_radius", "disk_spacing"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise TypeError(f"{name}: expected a number (a Robot is static: sweep it with "
+                                f"one variant per value), got {type(value).__name__}")
         if len(self.link_lengths) < 2:
             raise ValueError("link_lengths: expected at least 2 lengths (h0, h1)")
         if any(not (h > 0) for h in self.link_lengths):

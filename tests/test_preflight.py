@@ -150,3 +150,91 @@ def test_enveloping_first_update_is_the_caging_plus_fields_increment():
                                               params={"dt": 1e3, "max_joint_step": math.inf}))
     assert big["a"].update == pytest.approx(report.update, rel=1e-6)
     assert big["a"].step < Q_SPAN and big["a"].finite == 27 and big["a"].move > 0.03
+
+
+# ----------------------------------------------------------------- the functions, directly
+
+
+def test_describe_says_sizes_and_durations_in_units():
+    est = preflight.Estimate(rows=2000, memory_bytes=int(2.3 * 2**20), max_plan_steps=10**6,
+                             seconds=10.0)
+    assert est.describe() == ("2000 rows, about 2.3 MiB of memory, at most ~10 s of planning "
+                              "at 1e+05 plan-steps/s")
+    assert "512 B" in est._replace(memory_bytes=512).describe()
+    assert "3 GiB" in est._replace(memory_bytes=3 * 2**30).describe()
+    assert "~2 h" in est._replace(seconds=7200.0).describe()
+    assert "~1.5 days" in est._replace(seconds=1.5 * 86400).describe()
+    step = preflight.FirstStep(update=0.5843, step=0.03, move=0.0299, finite=26, probes=27)
+    assert step.describe() == ("first update 0.584 rad (capped 0.03), moved 0.0299 rad; "
+                               "finite at 26/27 probes")
+
+
+def test_lanes_go_in_calls_of_probe_lanes_and_come_back_in_order():
+    calls = []
+
+    def func(q, targets, pars):
+        calls.append((q.shape, targets.shape, pars.shape))
+        return {"q": q[:, 0] * 10, "t": targets + pars}
+
+    n = 2 * preflight.PROBE_LANES + 6
+    q = np.arange(n * 2, dtype=float).reshape(n, 2)
+    out = preflight._batched(func, q, np.arange(n) * 1.0, np.ones(n))
+    assert calls == [((preflight.PROBE_LANES, 2), (preflight.PROBE_LANES,),
+                      (preflight.PROBE_LANES,))] * 3
+    np.testing.assert_array_equal(out["q"], q[:, 0] * 10)
+    np.testing.assert_array_equal(out["t"], np.arange(n) + 1.0)
+
+
+def test_update_sizes_count_a_nan_lane_as_zero_and_keep_overflow():
+    update = np.array([[np.nan, 1.0], [np.inf, 0.0], [0.5, -2.0]])
+    np.testing.assert_array_equal(preflight._update_sizes(update), [0.0, np.inf, 2.0])
+
+
+def _probe_lanes(res: cfg.Resolved):
+    v = res.variants[0]
+    probes = scenarios.probe_targets(res.config.scenario, v.robot, np.float64)
+    n = int(np.asarray(probes.radius).shape[0])
+    return v, np.tile(np.asarray(v.c0), (n, 1)), probes, n
+
+
+def test_first_step_sizes_are_the_update_capped_per_lane():
+    """``first_step_sizes``: ``min(dt max|dQ|, max_joint_step)`` lane by lane, with ``dt`` and
+    the cap per lane; ``dQ`` does not depend on ``dt`` (paper_best)."""
+    v, q0, probes, n = _probe_lanes(resolved())
+    base = np.abs(preflight.first_updates(v.robot, v.options, v.params, q0, probes)).max(1)
+    assert base.shape == (n,) and np.all(base > 0)
+    dt = np.where(np.arange(n) % 2 == 0, v.params.dt, 4 * v.params.dt)
+    cap = np.where(np.arange(n) % 3 == 0, 0.5 * base.min(), np.inf)
+    sizes = preflight.first_step_sizes(v.robot, v.options,
+                                       v.params.replace(dt=dt, max_joint_step=cap), q0, probes)
+    want = np.minimum(base * dt / v.params.dt, cap)
+    np.testing.assert_allclose(sizes, want, rtol=1e-9)
+    assert np.any(sizes == cap) and np.any(sizes > base)
+
+
+def test_first_moves_flag_the_non_finite_lane_alone():
+    v, q0, probes, n = _probe_lanes(resolved())
+    k_rot = np.full(n, v.params.k_rot)
+    k_rot[5] = np.nan
+    move, finite = preflight.first_moves(v.robot, v.options, v.params.replace(k_rot=k_rot), q0,
+                                         probes)
+    assert move.shape == finite.shape == (n,) and finite.dtype == bool
+    assert not finite[5] and finite[np.arange(n) != 5].all()
+    clean, _ = preflight.first_moves(v.robot, v.options, v.params, q0, probes)
+    np.testing.assert_array_equal(move[finite], clean[finite])
+    assert np.all(clean > 0)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
+def test_a_dt_beyond_the_precision_is_refused_naming_dt():
+    """float32: ``dt = 1e39`` is ``inf``; capped, the first move is ``inf * 0 = NaN`` at every
+    probe, and the refusal names ``dt`` as not finite in the run's precision."""
+    err = refusal(resolved(precision="float32", params={"dt": 1e39, "max_joint_step": 0.02}))
+    assert err.path == "params.dt"
+    assert "dt is not finite in float32" in err.message and err.message.endswith("got 1e+39")
+
+
+def test_the_compiled_first_step_functions_are_bounded():
+    for func in (preflight._update_function, preflight._period_function):
+        assert func.cache_info().maxsize == preflight.FUNCTION_CACHE_SIZE
+    assert 0 < preflight.FUNCTION_CACHE_SIZE < 1000

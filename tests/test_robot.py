@@ -23,13 +23,37 @@ def test_defaults_are_the_papers():
     assert r.segment_length == pytest.approx(0.39)
 
 
-def test_robot_is_a_pytree_with_static_layout():
+def test_robot_is_static_and_hashable():
+    """Every field is static: no pytree leaves, equal values hash equal, and a ``jax.jit``
+    taking a ``Robot`` compiles once per value with its numbers as constants."""
     r = Robot()
     leaves, treedef = jax.tree_util.tree_flatten(r)
-    assert len(leaves) == 4  # q_max, r_cr, cable_hole_radius, disk_spacing
-    r2 = jax.tree_util.tree_unflatten(treedef, leaves)
-    assert r2 == r
+    assert leaves == []
+    assert jax.tree_util.tree_unflatten(treedef, leaves) == r
+    assert hash(r) == hash(Robot()) and {r: 1}[Robot()] == 1
     assert r.replace(q_max=1.0).q_max == 1.0 and r.q_max == pytest.approx(math.pi / 3)
+    assert r.replace(q_max=1.0) != r
+
+    traces = []
+
+    @jax.jit
+    def limit(robot, q):
+        traces.append(robot)
+        return jnp.clip(q, -robot.q_max, robot.q_max)
+
+    q = jnp.full(8, 2.0)
+    np.testing.assert_array_equal(limit(r, q), jnp.full(8, math.pi / 3))
+    np.testing.assert_array_equal(limit(Robot(), q), jnp.full(8, math.pi / 3))
+    np.testing.assert_array_equal(limit(r.replace(q_max=1.0), q), jnp.ones(8))
+    assert traces == [r, r.replace(q_max=1.0)]  # one trace per robot value
+
+
+def test_robot_numbers_must_be_plain_numbers():
+    with pytest.raises(TypeError, match="q_max: expected a number .* one variant per value"):
+        Robot(q_max=jnp.asarray(1.0))
+    with pytest.raises(TypeError, match="r_cr: expected a number"):
+        Robot(r_cr="0.035")
+    assert Robot(r_cr=np.float64(0.03)).r_cr == 0.03
 
 
 def test_key_point_layout():
