@@ -10,7 +10,7 @@ solid target and of itself, the sideways escape blocked): Adam from 32 starts on
 smooth penalty, no planner. Every certificate is re-checked by ``ceiling.verify``. The
 fraction found bounds from above every planner's encircled rate.
 
-Each certificate is then tested for reachability from C0 (``ceiling.reachable``): the
+Each certificate is then tested for reachability from C0 (``reachability.reachable``): the
 joint-space straight line C0 -> certificate, certified collision-free piece by piece
 (``contact.swept_clearance`` and the self-clearance, bisected until certified). That
 test is only *sufficient*: "reachable" proves a collision-free path; the others are
@@ -39,11 +39,11 @@ import numpy as np
 
 def _rate(k: int, n: int) -> str:
     """``k/n = p% [lo, hi]`` with the Wilson interval (``k/0`` for ``n = 0``)."""
-    from jaxcr import metrics
+    from jaxcr import aggregate
 
     if n == 0:
         return f"{k}/0"
-    lo, hi = metrics.wilson_interval(k, n)
+    lo, hi = aggregate.wilson_interval(k, n)
     return f"{k}/{n} = {k / n:.1%} [{lo:.1%}, {hi:.1%}]"
 
 
@@ -108,7 +108,7 @@ def main() -> None:
     from jaxcr import runtime
 
     runtime.configure("float64")
-    from jaxcr import ceiling, scenarios
+    from jaxcr import ceiling, reachability, scenarios
     from jaxcr.robot import Robot
 
     rounds = np.arange(a.n)
@@ -173,9 +173,9 @@ def main() -> None:
              f"- reachable from C0 by the straight line (certified collision-free, sufficient "
              f"test): {_rate(int(reachable.sum()), n)} ({res['reach_seconds']:.0f} s); "
              f"of the certified: not certified because the line collides "
-             f"{int((status == ceiling.COLLIDES).sum())} ({int((certified & start_overlap).sum())}"
+             f"{int((status == reachability.COLLIDES).sum())} ({int((certified & start_overlap).sum())}"
              f" of them: C0 overlaps the target), undecided "
-             f"{int((status == ceiling.UNDECIDED).sum())}",
+             f"{int((status == reachability.UNDECIDED).sum())}",
              f"- C0 overlaps the target at the start: {_rate(int(start_overlap.sum()), n)} "
              "(never reachable)"]
     out = Path(a.out)

@@ -14,6 +14,9 @@ Conventions: lengths in metres, angles in radians; ``h_v = robot.link_lengths[0]
 quantities (``n_grasp``, ``n_arr``, ``r_tar_range``) are Python numbers computed from
 concrete inputs; ``r_grasp``, ``r_prime``, ``gap_chord`` and ``torus_distance`` are pure
 ``jax.numpy`` and jit/vmap-able in their array arguments once ``n`` is given.
+
+Length: one module because eq. (20)-(26) are one construction -- ``n_grasp``, ``r_grasp``
+and the workspace torus all follow from the same curled-polygon geometry.
 """
 
 from __future__ import annotations

@@ -26,7 +26,12 @@ its target bit for bit; attempt ``k >= 1`` draws the same distribution from
 ``fold_in(fold_in(round key, 2), k)`` (salt 1 is the start perturbation's). So a
 round's target depends on (seed, round, its starts, robot, scenario) only, never on the
 batch, the chunking or the other rounds; ``TargetSet.rejected`` counts the draws it
-rejected (``box_targets`` with ``starts``; at most ``MAX_DRAWS`` attempts, then a ``ConfigError``).
+rejected (``box_targets`` with ``starts``; at most ``MAX_DRAWS`` attempts, then a
+``ConfigError``).
+
+Length: one module because the kinds are one contract -- every function here answers
+one question (targets, counts, C0, defaults, paper or not) for every kind, and a new kind
+touches all of them at once.
 """
 
 from __future__ import annotations
@@ -344,16 +349,9 @@ def grid_axis(lo: float, hi: float, n: int) -> np.ndarray:
     return np.array([(lo + hi) / 2]) if n == 1 else np.linspace(lo, hi, n)
 
 
-def grid_targets(
-    counts=GRID,
-    r_tar: float = 0.12,
-    length: float = TARGET_LENGTH,
-    x=BOX["x"],
-    y=BOX["y"],
-    z=BOX["z"],
-    axis_angle=AXIS_ANGLE,
-    dtype=np.float64,
-) -> TargetSet:
+def grid_targets(counts=GRID, r_tar: float = 0.12, length: float = TARGET_LENGTH,
+                 x=BOX["x"], y=BOX["y"], z=BOX["z"], axis_angle=AXIS_ANGLE,
+                 dtype=np.float64) -> TargetSet:
     """A regular grid of targets for success maps: ``counts["x"] x counts["y"] x
     counts["z"]`` centres over the box times ``counts["axis_angle"]`` axis angles over
     their range (``grid_axis``: ends included, one point = the middle).

@@ -202,10 +202,10 @@ def test_ceiling_certificates_are_encircled_within_the_limits_and_reachability_h
     """The planner-free ceiling (jaxcr.ceiling) on 3 Table 3 targets with a small search:
     every certificate it reports (each target's and each passing lane's) is encircled
     (``metrics.encircled``, recomputed here at the returned q), free of self-contact and
-    within the joint limits; the reachable flags are those of ``ceiling.reachable``, and
+    within the joint limits; the reachable flags are those of ``reachability.reachable``, and
     every configuration sampled along a reachable certificate's straight line from C0 is
     clear of the target and of itself."""
-    from jaxcr import ceiling, grasping
+    from jaxcr import ceiling, grasping, reachability
 
     ts = scenarios.box_targets(0, np.arange(3))
     assert grasping.n_grasp(ROBOT, 0.12) == 3
@@ -220,10 +220,10 @@ def test_ceiling_certificates_are_encircled_within_the_limits_and_reachability_h
     ti, si = np.nonzero(res["ok"])
     lane_q = res["lane_q"][ti, si]
     assert (np.abs(lane_q) <= float(ROBOT.q_max)).all()
-    # the reachable flags: ceiling.reachable of the reported certificates
+    # the reachable flags: reachability.reachable of the reported certificates
     idx = np.flatnonzero(cert)
     pick = jax.tree.map(lambda a: np.asarray(a)[idx], ts.targets)
-    again = ceiling.reachable(ROBOT, pick, q[idx])
+    again = reachability.reachable(ROBOT, pick, q[idx])
     np.testing.assert_array_equal(again["reachable"], reach[idx])
     # one batch, checked independently: every passing lane's certificate, then 257
     # configurations along the first reachable certificate's straight line from C0
@@ -241,10 +241,10 @@ def test_ceiling_certificates_are_encircled_within_the_limits_and_reachability_h
 
 
 def test_ceiling_reachable_hand_cases():
-    """``ceiling.reachable`` (straight line from C0, certified piece by piece): True far
+    """``reachability.reachable`` (straight line from C0, certified piece by piece): True far
     from every target; False when C0 overlaps the target (whatever the certificate), and
     False when both ends are clear but the straight line passes through the target."""
-    from jaxcr import ceiling
+    from jaxcr import reachability
 
     c0 = np.asarray(scenarios.C0_SPATIAL)
     tip = np.asarray(contact.backbone(ROBOT, kinematics.forward(ROBOT, jnp.asarray(c0))))[8]
@@ -256,14 +256,14 @@ def test_ceiling_reachable_hand_cases():
     targets = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), far, on_c0, middle)
     starts = np.stack([c0, c0, side_a])
     goals = np.stack([c0 + 0.3, c0 + 0.3, side_b])
-    out = ceiling.reachable(ROBOT, targets, goals, starts)
+    out = reachability.reachable(ROBOT, targets, goals, starts)
     np.testing.assert_array_equal(out["reachable"], [True, False, False])
-    assert list(out["status"]) == [ceiling.CERTIFIED, ceiling.COLLIDES, ceiling.COLLIDES]
+    assert list(out["status"]) == [reachability.CERTIFIED, reachability.COLLIDES, reachability.COLLIDES]
     assert out["start_clearance"][1] < 0 <= min(out["start_clearance"][[0, 2]])
     assert out["pieces"][0] >= 64 and out["path_clearance"][0] > 0
     assert np.isnan(out["path_clearance"][1:]).all()
     # the default C0 is C0_SPATIAL
-    alone = ceiling.reachable(ROBOT, jax.tree.map(lambda a: a[:2], targets), goals[:2])
+    alone = reachability.reachable(ROBOT, jax.tree.map(lambda a: a[:2], targets), goals[:2])
     np.testing.assert_array_equal(alone["reachable"], [True, False])
 
 
