@@ -1,4 +1,4 @@
-"""jaxcr.es (PGPE) on toy objectives, jaxcr.objectives, and jaxcr.tune end to end."""
+"""jaxcr.tune: its search space, bad configs, and the tune run end to end."""
 
 from __future__ import annotations
 
@@ -7,42 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
 import numpy as np
-import optax
 import pandas as pd
 import pytest
 
 from jaxcr import config as cfg
-from jaxcr import es, results, tune
+from jaxcr import results, tune
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "tune_smoke.yaml"
-
-
-def test_pgpe_recovers_the_optimum_of_a_noisy_quadratic():
-    target = jnp.array([0.2, 0.7, 0.55, 0.35])
-    schedule = optax.cosine_decay_schedule(0.05, 300, alpha=0.02)
-    strategy = es.pgpe(16, sigma_init=0.2, optimizer=optax.adam(schedule))
-    state = strategy.init(jnp.full(4, 0.5))
-    key = jax.random.PRNGKey(0)
-
-    @jax.jit
-    def iterate(state, i):
-        cands, eps = strategy.ask(state, jax.random.fold_in(key, i))
-        noise = 1e-3 * jax.random.normal(jax.random.fold_in(key, 10**6 + i), (32,))
-        return strategy.tell(state, eps, jnp.sum((cands - target) ** 2, -1) + noise)
-
-    for i in range(300):
-        state = iterate(state, i)
-    np.testing.assert_allclose(state.mean, target, atol=0.02)
-    assert np.all(np.exp(state.log_sigma) < 0.1)  # the search narrowed around it
-
-
-def test_centered_ranks_are_monotone_and_centred():
-    r = es.centered_ranks(jnp.array([3.0, -1.0, 10.0, 0.5]))
-    np.testing.assert_allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
 
 
 def test_space_maps_log_and_linear_coordinates():
