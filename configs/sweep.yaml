@@ -8,6 +8,7 @@ seed: 0
 rounds: 1000
 precision: float64
 chunk_size: 1000
+limits: {first_step: warn}   # readings that throw the arm at step 1: planned anyway
 scenario: {kind: box, r_tar: 0.12, target_length: 0.5}
 c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]
 preset: paper_best

@@ -130,13 +130,13 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.merge is not None and args.config is None and not args.shard:
         return _merge(args)
+    warnings.showwarning = _show_warning
     try:
         resolved, out = prepare(args)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, cli.raise_interrupted)
-    warnings.showwarning = _show_warning
     replacing = args.overwrite and storage.read_manifest(out) is not None
     t0 = time.perf_counter()
     try:

@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 from typing import Mapping, NamedTuple, Optional
 
 import jax
@@ -398,14 +399,24 @@ def check_first_step(resolved: Resolved) -> dict[str, FirstStep]:
     for i, (v, update) in enumerate(zip(resolved.variants, updates)):
         span = 2 * float(v.robot.q_max)
         step = float(np.minimum(_update_sizes(update), float(v.params.max_joint_step)).max())
-        if step > span:
+        if step > span and resolved.config.limits.first_step == "warn":
+            warnings.warn(f"variant {v.name!r}: its first update moves a joint by "
+                          f"max|dt dQ(C0)| = {step:.3g} rad, more than the joint range 2 q_max "
+                          f"= {span:.4g} rad (planned anyway: limits.first_step is warn)",
+                          FirstStepWarning, stacklevel=2)
+        elif step > span:
             raise ConfigError(
                 _dt_field(resolved, i),
                 f"expected a step whose first update moves no joint by more than the joint "
                 f"range 2 q_max = {span:.4g} rad (variant {v.name!r}: max|dt dQ(C0)| = "
                 f"{step:.3g} rad, dQ the planner's increment); lower dt or set "
-                f"params.max_joint_step, got {v.params.dt:g}")
+                f"params.max_joint_step (or limits.first_step: warn), got {v.params.dt:g}")
     return _report(resolved, updates, strict=True)
+
+
+class FirstStepWarning(UserWarning):
+    """A variant's first update exceeds the joint range and ``limits.first_step`` is
+    ``warn``: it is planned anyway."""
 
 
 def check(resolved: Resolved) -> Estimate:

@@ -77,6 +77,19 @@ def test_huge_dt_is_refused_for_paper_best_naming_the_dt_field():
     assert ok["a"].step == 0.5 and ok["a"].update > 1e3 * 1e-3
 
 
+def test_first_step_warn_plans_the_variant_anyway_with_one_warning_line():
+    """``limits.first_step: warn`` (the variant sweep) names the variant in one warning and
+    does not refuse; the run's digest does not change (``limits`` is not in it)."""
+    warned = resolved(params={"dt": 1e3}, limits={"first_step": "warn"})
+    with pytest.warns(preflight.FirstStepWarning, match="^variant 'a': its first update moves "
+                      "a joint by max") as rec:
+        out = preflight.check_first_step(warned)
+    text = str(rec[0].message)
+    assert len(rec) == 1 and "\n" not in text and text.endswith("limits.first_step is warn)")
+    assert out["a"].update > 2.094
+    assert warned.digest == resolved(params={"dt": 1e3}).digest
+
+
 def test_enveloping_with_a_huge_uncapped_step_is_refused():
     # the paper's fields are off (K_rot = K_attp = K_rep = 0): the old check, which
     # measured fields.joint_increment alone, saw a zero step and passed this; the

@@ -176,9 +176,16 @@ class Limits(Strict):
     ``memory_gib``: the largest estimated memory (GiB) a run may need; the estimate is
     the rows held when the parts are joined plus one part's lanes (``preflight.estimate``).
     Raise it to run larger experiments on a larger machine.
+
+    ``first_step``: what a variant whose first update would move a joint by more than the
+    joint range does (``preflight.check_first_step``): ``refuse`` (default: the run is
+    refused, naming ``dt``) or ``warn`` (a one-line warning names the variant and the run
+    goes on), for studies that plan such readings on purpose to show how they fail (the
+    variant sweep, ``configs/sweep.yaml``).
     """
 
     memory_gib: PosFloat = 4.0
+    first_step: Literal["refuse", "warn"] = "refuse"
 
 
 class Distributed(Strict):
