@@ -41,12 +41,12 @@ class Aggregates(NamedTuple):
 
 def mean_over_successes(values, success) -> np.ndarray:
     """Eq. (38)/(39): the mean of ``values`` over the successful rounds along the last
-    axis (NaN where there is none): ``sum(values where success) / n_success``."""
-    ok = np.asarray(success, bool)
-    v = np.asarray(values, np.float64)
-    n_ok = ok.sum(-1)
-    total = np.where(ok, v, 0.0).sum(-1)
-    return np.where(n_ok > 0, total / np.maximum(n_ok, 1), np.nan)
+    axis (NaN where there is none), row by row as numpy's ``mean`` of the selected values
+    (so a one-variant summary and the same row of a population are the same float)."""
+    v, ok = np.broadcast_arrays(np.asarray(values, np.float64), np.asarray(success, bool))
+    rows = zip(v.reshape(-1, v.shape[-1]), ok.reshape(-1, ok.shape[-1]))
+    means = [x[m].mean() if m.any() else np.nan for x, m in rows]
+    return np.asarray(means, np.float64).reshape(v.shape[:-1])
 
 
 def aggregate(success, collided, encircled, axis_error, steps, max_dq) -> Aggregates:

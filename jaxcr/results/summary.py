@@ -61,9 +61,10 @@ def summarize(runs: pd.DataFrame, names: Sequence[str],
         row: dict[str, Any] = {"variant": name, "rounds": n, "successes": int(ok.sum())}
         _rate(row, "success_rate", agg.success_rate, ok)
         _rate(row, "collision_free_rate", agg.collision_free_rate, ok & ~collided)
+        enclosed = ok & d["enclosed"].to_numpy(bool)
+        _rate(row, "enclosed_success_rate", aggregate.rate(enclosed), enclosed)
         _rate(row, "encircled_rate", agg.encircled_rate, enc)
         for key, flags in {
-            "enclosed_success_rate": ok & d["enclosed"].to_numpy(bool),
             "gap_test_rate": d["final_gap"].to_numpy(float) < 2 * d["r_tar"].to_numpy(float),
             "start_collision_rate": ~clear, "encircled_clear_start_rate": enc[clear],
             "axial_escape_rate": d["axial_escape"].to_numpy(bool)[enc],
