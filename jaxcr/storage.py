@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -53,13 +54,13 @@ _TMP_PREFIX = ".tmp-"
 # ------------------------------------------------------------------------------ atomic writes
 
 
-def _umask() -> int:
+@functools.lru_cache(maxsize=1)
+def _file_mode() -> int:
+    """``0o666 & ~umask``: the mode files get (not mkstemp's 0o600). The umask is read
+    once, on the first write (reading it means setting it: not at import)."""
     mask = os.umask(0)
     os.umask(mask)
-    return mask
-
-
-_UMASK = _umask()  # files get the usual 0o666 & ~umask, not mkstemp's 0o600
+    return 0o666 & ~mask
 
 
 @contextlib.contextmanager
@@ -69,7 +70,7 @@ def _atomic_target(path: str | Path):
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX + path.name + ".", dir=path.parent)
     os.close(fd)
-    os.chmod(tmp, 0o666 & ~_UMASK)
+    os.chmod(tmp, _file_mode())
     try:
         yield Path(tmp)
         with open(tmp, "rb+") as fh:
@@ -345,7 +346,7 @@ def _lock_file(path: Path, what: str = "--out", folder: Path | None = None) -> i
     opened again, so two writers never hold locks on different files of one name."""
     while True:
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, _file_mode())
         except OSError as exc:
             raise OutDirError(f"{what}: cannot write in {path.parent}: {_reason(exc)}") from None
         try:

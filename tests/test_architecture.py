@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -86,6 +87,32 @@ def test_long_modules_say_why():
             if not re.search(r"^Length:", doc, re.M):
                 silent.append(f"{path.relative_to(ROOT)} ({text.count(chr(10))} lines)")
     assert silent == []
+
+
+_IMPORT_ALL = """
+import importlib, pkgutil, jax
+from jax._src import monitoring
+settings = lambda: (jax.config.jax_enable_x64, jax.config.jax_default_matmul_precision,
+                    jax.config.jax_compilation_cache_dir, list(monitoring.get_event_listeners()))
+before = settings()
+import jaxcr
+names = [m.name for m in pkgutil.walk_packages(jaxcr.__path__, "jaxcr.")
+         if not m.name.endswith("__main__")]
+for name in names:
+    importlib.import_module(name)
+assert settings() == before, (before, settings())
+print(len(names))
+"""
+
+
+def test_importing_every_module_does_no_work():
+    """Importing the whole package (every module, in a fresh process) changes no JAX
+    setting and registers no ``jax.monitoring`` listener: set-up is the callers'
+    (``runtime.configure``)."""
+    out = subprocess.run([sys.executable, "-c", _IMPORT_ALL], capture_output=True, text=True,
+                         cwd=ROOT, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert int(out.stdout.split()[-1]) >= 40  # it did import the modules
 
 
 def test_the_graph_check_can_fail(tmp_path, monkeypatch):
