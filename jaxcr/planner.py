@@ -116,7 +116,7 @@ class Outcome(NamedTuple):
       blocked: the final grasping segments block the target's sideways escape.
       axial_escape: the target can slide out of the final configuration along its axis.
       start_clearance, exit_clearance, backtracks, stalls: as in ``PlanState``.
-    q: ``(2S,)`` final configuration (rad).
+      q: ``(2S,)`` final configuration (rad).
     """
 
     status: jnp.ndarray
