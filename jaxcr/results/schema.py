@@ -115,15 +115,15 @@ f_rep             float  sum_i |F_rep,i| at this configuration (eq. 33)
 
 
 def _parse_columns(table: str) -> dict[str, tuple[str, str]]:
-    """``name -> (kind, doc)`` of a column table (``_COLUMN_TABLE``'s layout)."""
-    out: dict[str, list[str]] = {}
+    """``name -> (kind, doc)`` of a column table (``_COLUMN_TABLE``'s layout: a line that
+    starts with spaces continues the doc of the entry above it)."""
+    entries: list[list[str]] = []  # [name, kind, doc] in table order
     for line in table.strip("\n").splitlines():
         if line[:1].isspace():
-            out[name][1] += " " + line.strip()
+            entries[-1][2] += " " + line.strip()
         else:
-            name, kind, doc = line.split(maxsplit=2)
-            out[name] = [kind, doc]
-    return {k: (v[0], v[1]) for k, v in out.items()}
+            entries.append(line.split(maxsplit=2))
+    return {name: (kind, doc) for name, kind, doc in entries}
 
 
 #: name -> (kind, what it holds), from ``_COLUMN_TABLE``.
