@@ -312,10 +312,14 @@ def parse(path: str | Path, overrides: list[str] = (), model: type[Config] = Con
     return validate_data(data, model)
 
 
+def top_c0(config: Config) -> tuple[float, ...]:
+    """The top-level start configuration (rad): ``c0``, else the scenario kind's C0
+    (``scenarios.default_c0``)."""
+    return tuple(config.c0) if config.c0 is not None else scenarios.default_c0(config.scenario.kind)
+
+
 def variant_c0(config: Config, index: int) -> tuple[float, ...]:
     """The start configuration of variant ``index`` (rad): the one rule every reader of a
-    config uses -- its own ``c0``, else the top-level ``c0``, else the scenario kind's C0
-    (``scenarios.default_c0``)."""
+    config uses -- its own ``c0``, else the top-level one (``top_c0``)."""
     own = config.variants[index].c0
-    c0 = own if own is not None else config.c0
-    return tuple(c0) if c0 is not None else scenarios.default_c0(config.scenario.kind)
+    return tuple(own) if own is not None else top_c0(config)

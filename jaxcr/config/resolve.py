@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from jaxcr import grasping, presets, runtime, scenarios
-from jaxcr.config.models import MAX_GRID_POINTS, Config, PaperRef, parse, variant_c0
+from jaxcr.config.models import MAX_GRID_POINTS, Config, PaperRef, parse, top_c0, variant_c0
 from jaxcr.errors import ConfigError, show, suggest
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -284,7 +284,7 @@ def resolve(config: Config) -> Resolved:
     _check_names(config)
     n_rounds = _round_count(config)
     robot = Robot(**config.robot.model_dump(exclude_none=True))
-    c0 = tuple(config.c0) if config.c0 is not None else scenarios.default_c0(config.scenario.kind)
+    c0 = top_c0(config)
     n_grasp = _check_geometry(config, robot, c0)
     variants = _variants(config, robot, n_grasp)
     precision = runtime.effective_precision(config.precision)
