@@ -306,7 +306,7 @@ def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices
     state = state.replace(status=np.full_like(state.status, EMPTY))
     records = None
     if recording:
-        t_len = planner.options.max_steps + 1
+        t_len = pl.n_records(planner.options)
         one = jax.eval_shape(jax.vmap(lambda s, t, p: lane.record(s, lane.step(s, t, p)[1])),
                              shapes, _take(queue[1], first), _take(queue[2], first))
         records = jax.tree.map(
@@ -374,7 +374,7 @@ def record(planner: pl.Planner, q0: np.ndarray, targets: tg.Target, params: Para
            on_compile: Callable[[str, tuple | None], None] | None = None,
            ) -> tuple[pl.Outcome, pl.Trajectory]:
     """``run`` that also records every step: ``(Outcome (B), Trajectory (B, T))``, numpy,
-    ``T = max_steps + 1``, the same records as ``planner.rollout`` (after a plan stops,
+    ``T = planner.n_records(options)``, the same records as ``planner.rollout`` (after a plan stops,
     its last configuration repeats with the final status)."""
     out, rec = _drive(planner, q0, targets, params, settings, devices, None, on_compile, True)
     steps, status = np.asarray(out.steps), np.asarray(out.status)

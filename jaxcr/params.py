@@ -158,6 +158,9 @@ class Options:
     Attributes:
       n_grasp: grasping segments (eq. 23; 3 for the paper's targets).
       max_steps: planning-step limit (paper: 500).
+      hold_steps: ``H``, the periods the plan goes on after the stop test first holds,
+        keeping the (moving) target encircled (``planner.step``; ours). 0: it stops there,
+        as in the paper. Computed from the config's ``world.hold / world.period``.
       target_axis: ``as_given`` uses the scenario's axis (the y axis turned about z);
         ``flipped`` negates it so eq. (29) turns the end the way C0 curls.
       posture_form: ``printed`` F = K sum(xi_g - xi_tar) (eq. 32), ``negated``
@@ -209,6 +212,7 @@ class Options:
 
     n_grasp: int = struct.static_field(default=3)
     max_steps: int = struct.static_field(default=500)
+    hold_steps: int = struct.static_field(default=0)
     target_axis: TargetAxis = struct.static_field(default="flipped")
     posture_form: PostureForm = struct.static_field(default="negated")
     posture_normals: PostureNormals = struct.static_field(default="grasping")
@@ -234,6 +238,9 @@ class Options:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
+        h = self.hold_steps
+        if isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 0:
+            raise ValueError(f"hold_steps: expected an integer >= 0, got {h!r}")
         b = self.backtracks
         if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 0 <= b <= 16:
             raise ValueError(f"backtracks: expected an integer in [0, 16], got {b!r}")

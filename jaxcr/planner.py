@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxcr import caging, contact, fields, kinematics, metrics, stepping, struct, vec
+from jaxcr import scene as sc
 from jaxcr import target as tg
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -70,8 +71,14 @@ class PlanState:
         passed through itself at some configuration).
       links: ``(n_links,)`` the link clearances at ``q`` as last observed (``inf``
         before the first observation).
-      delta: ``(n_links,)`` the motion bound (``contact.motion_bound``) of the move
-        into ``q`` (0 before the first move).
+      delta: ``(n_links,)`` the motion bound (``contact.motion_bound``, plus the
+        target's own motion over the period) of the move into ``q`` (0 before the first
+        move).
+      previous: ``(2S,)`` the configuration before the last move (``q0`` before the
+        first), for the arm's speed at the end (``Outcome.relative_speed``).
+      encircled_at: the step at which the stop test first held (int32; -1 before).
+      hold_broken: during the hold after it (``Options.hold_steps``), some observed
+        configuration did not encircle the target (``metrics.encircled`` there).
     """
 
     q: jnp.ndarray
@@ -89,6 +96,9 @@ class PlanState:
     self_clearance: jnp.ndarray
     links: jnp.ndarray
     delta: jnp.ndarray
+    previous: jnp.ndarray
+    encircled_at: jnp.ndarray
+    hold_broken: jnp.ndarray
 
 
 class Outcome(NamedTuple):
@@ -116,6 +126,16 @@ class Outcome(NamedTuple):
       blocked: the final grasping segments block the target's sideways escape.
       axial_escape: the target can slide out of the final configuration along its axis.
       start_clearance, exit_clearance, backtracks, stalls: as in ``PlanState``.
+      time_to_encircle: ``encircled_at T`` (s): when the stop test first held (``nan``:
+        never).
+      held: the stop test held, and every configuration of the hold after it (the
+        ``Options.hold_steps`` periods, ``H = hold_steps T``) encircled the moving
+        target, and the plan is ``encircled`` (swept path and self-contact clear over
+        the approach and the hold). With no hold: ``success & encircled``.
+      relative_speed: the largest speed (m/s) of a grasping-segment backbone vertex
+        relative to the target's surface point nearest it, at the end (the arm's
+        velocity over the last period, the surface's at the final time): what a soft
+        capture must absorb.
       q: ``(2S,)`` final configuration (rad).
     """
 
@@ -140,6 +160,9 @@ class Outcome(NamedTuple):
     exit_clearance: jnp.ndarray
     backtracks: jnp.ndarray
     stalls: jnp.ndarray
+    time_to_encircle: jnp.ndarray
+    held: jnp.ndarray
+    relative_speed: jnp.ndarray
     q: jnp.ndarray
 
 
@@ -152,6 +175,9 @@ class Observation(NamedTuple):
       links: ``(n_links,)`` each link's clearance (``contact.link_clearances``).
       self_clearance: the arm's clearance from itself (``contact.self_clearance``).
       forces: the fields at ``q`` (``fields.Forces``).
+      time: ``()`` the step's time ``t = step T`` (s).
+      target: the target where it is at ``time`` (``scene.at``; as the scenario gives
+        its axis, before ``fields.planning_target``).
     """
 
     gap: jnp.ndarray
@@ -159,6 +185,8 @@ class Observation(NamedTuple):
     links: jnp.ndarray
     self_clearance: jnp.ndarray
     forces: fields.Forces
+    time: jnp.ndarray
+    target: tg.Target
 
 
 class Transition(NamedTuple):
@@ -173,7 +201,11 @@ class Transition(NamedTuple):
       stalled: no candidate step was accepted (``q`` is unchanged).
       swept: the move's certified swept bound (m; ``stepping.Move.swept``).
       delta: ``(n_links,)`` the motion bound the next observation certifies the move
-        with (``contact.motion_bound``; 0 when ``swept`` already certified it).
+        with (``contact.motion_bound`` plus the target's motion over the period; 0 when
+        ``swept`` already certified it).
+      enclosed: ``metrics.encircled`` at ``q`` (before the move) against the target
+        where it is (the hold's test; computed only with ``Options.hold_steps > 0``,
+        else ``stop``).
     """
 
     q: jnp.ndarray
@@ -184,10 +216,16 @@ class Transition(NamedTuple):
     stalled: jnp.ndarray
     swept: jnp.ndarray
     delta: jnp.ndarray
+    enclosed: jnp.ndarray
 
 
-def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
-    """A plan at ``q0`` that has not been observed yet."""
+World = tg.Target | sc.Scene
+"""What a lane plans against: a ``Scene`` (the target at t = 0, its motion and the
+planning clock), or a ``Target`` that hovers (``scene.still``)."""
+
+
+def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
+    """A plan at ``q0`` that has not been observed yet (``target`` is not read)."""
     q0 = jnp.asarray(q0)
     dt = q0.dtype
     return PlanState(
@@ -206,6 +244,9 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
         self_clearance=jnp.full((), jnp.inf, dt),
         links=jnp.full((contact.n_links(robot),), jnp.inf, dt),
         delta=jnp.zeros((contact.n_links(robot),), dt),
+        previous=q0,
+        encircled_at=jnp.full((), -1, jnp.int32),
+        hold_broken=jnp.zeros((), bool),
     )
 
 
@@ -213,13 +254,19 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: tg.Target) -> PlanState:
 
 
 def physics(
-    robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params, options: Options,
+    robot: Robot, q: jnp.ndarray, target: World, params: Params, options: Options,
     step: jnp.ndarray | int = 0,
 ) -> Transition:
     """One planning period of one lane at ``q`` (planning step ``step``): observe, then
     move (Figure 5).
 
-    ``target`` is the raw scenario target; ``fields.planning_target`` is applied here.
+    ``target`` is the raw scenario target (or its ``Scene``); the target is posed at
+    ``t = step T`` (``scene.at``) and ``fields.planning_target`` is applied here. The
+    fields, the caging objective and the slide see it at ``t + lookahead``; the
+    observation, the stop test and the hold's test see it at ``t``; a move is measured
+    against it at ``t + T`` and certified with its motion over the period
+    (``stepping.backtrack``'s ``spread``; with ``cap``, the next observation's
+    ``delta``). A hovering target gives the same values at every ``t``.
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -228,7 +275,13 @@ def physics(
     ``options.step_control`` (``stepping``), and the joint limits applied per
     ``options.joint_limits`` (``clip`` or ``none``).
     """
-    tgt = fields.planning_target(target, options)
+    world = sc.of(target)
+    t = sc.time(world, step)
+    raw = sc.at(world, t)
+    tgt = fields.planning_target(raw, options)
+    seen = fields.planning_target(sc.at(world, t + world.lookahead), options)
+    after = fields.planning_target(sc.at(world, t + world.period), options)
+    spread = world.period * sc.speed_bound(world, tgt)
     if options.objective != "none" or options.stop_test == "encircled":
         params = caging.relaxed(params, step)
     kin = kinematics.forward(robot, q)
@@ -237,12 +290,16 @@ def physics(
     c = jnp.min(links)
     c_self = contact.self_clearance(robot, kin)
     stop = caging.stop(robot, kin, tgt, params, options, g, c, c_self)
-    dq, f = fields.joint_increment(robot, q, tgt, params, options, kin)
+    enclosed = stop
+    if options.hold_steps > 0:
+        enclosed = metrics.encircled(c, c_self, metrics.sideways(robot, kin, tgt,
+                                                                 options.n_grasp).blocked)
+    dq, f = fields.joint_increment(robot, q, seen, params, options, kin)
     if options.objective != "none":
-        dq = dq + caging.joint_increment(robot, q, tgt, params, options, step)
+        dq = dq + caging.joint_increment(robot, q, seen, params, options, step)
     escape = None
     if options.step_control == "slide":
-        dq, escape = stepping.slide(robot, q, kin, dq, tgt, params)
+        dq, escape = stepping.slide(robot, q, kin, dq, seen, params)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
 
     def limit(x):
@@ -252,43 +309,54 @@ def physics(
     if options.step_control == "cap":
         move = stepping.Move(limit(q + delta), jnp.zeros((), jnp.int32), jnp.zeros((), bool),
                              jnp.full((), jnp.inf, q.dtype))
-        bound = contact.motion_bound(robot, kin, move.q - q)  # certified at the next look
-    else:  # certified here; the next look adds only the end's clearance
-        move = stepping.backtrack(robot, q, kin, delta, links, tgt, options.backtracks, limit,
-                                  escape)
-        bound = jnp.zeros_like(links)
-    return Transition(move.q, hit, Observation(g, c, links, c_self, f), stop, move.halvings,
-                      move.stalled, move.swept, bound)
+        bound = contact.motion_bound(robot, kin, move.q - q) + spread  # at the next look
+    else:  # certified here; the next look adds only the end's clearance (a stall: the
+        # target's motion towards the standing arm)
+        move = stepping.backtrack(robot, q, kin, delta, links, after, options.backtracks,
+                                  limit, escape, spread)
+        bound = jnp.where(move.stalled, spread, jnp.zeros_like(links))
+    return Transition(move.q, hit, Observation(g, c, links, c_self, f, t, raw), stop,
+                      move.halvings, move.stalled, move.swept, bound, enclosed)
 
 
 # ----------------------------------------------------------------- generic step around it
 
 
 def step(
-    robot: Robot, state: PlanState, target: tg.Target, params: Params, options: Options
+    robot: Robot, state: PlanState, target: World, params: Params, options: Options
 ) -> PlanState:
     """One planning period for one lane; a finished lane is returned unchanged.
 
     ``physics`` observes and moves; here the plan stops on success (eq. 24) or at
     ``max_steps``, and a non-finite update stops the lane with status ``NON_FINITE``
-    keeping the last finite ``q``.
+    keeping the last finite ``q``. With ``Options.hold_steps = H > 0`` the first success
+    starts the hold instead (``encircled_at``): the plan goes on moving for ``H`` more
+    periods (beyond ``max_steps`` if need be) and stops with ``SUCCESS`` after them, or
+    as soon as an observed configuration does not encircle the target
+    (``hold_broken``).
     """
     return observed_step(robot, state, target, params, options)[0]
 
 
 def observed_step(
-    robot: Robot, state: PlanState, target: tg.Target, params: Params, options: Options
+    robot: Robot, state: PlanState, target: World, params: Params, options: Options
 ) -> tuple[PlanState, Observation]:
     """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
     q = state.q
     tr = physics(robot, q, target, params, options, state.step)
     g, c = tr.observation.gap, tr.observation.clearance
     finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(g)
+    holding = state.encircled_at >= 0
+    first = ~holding & tr.stop
+    broken = holding & ~tr.enclosed
+    ends = (first & (options.hold_steps == 0)) | broken | (
+        holding & (state.step - state.encircled_at >= options.hold_steps))
     status = jnp.where(
-        tr.stop,
+        ends,
         SUCCESS,
         jnp.where(
-            state.step >= options.max_steps, STEP_LIMIT, jnp.where(finite, RUNNING, NON_FINITE)
+            ~holding & ~first & (state.step >= options.max_steps), STEP_LIMIT,
+            jnp.where(finite, RUNNING, NON_FINITE)
         ),
     ).astype(jnp.int32)
     moves = status == RUNNING
@@ -312,6 +380,9 @@ def observed_step(
         self_clearance=jnp.minimum(state.self_clearance, tr.observation.self_clearance),
         links=tr.observation.links,
         delta=jnp.where(moves, tr.delta, 0.0),
+        previous=jnp.where(moves, q, state.previous),
+        encircled_at=jnp.where(first, state.step, state.encircled_at),
+        hold_broken=state.hold_broken | broken,
     )
     running = state.status == RUNNING
     return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), tr.observation
@@ -320,7 +391,7 @@ def observed_step(
 def advance(
     robot: Robot,
     state: PlanState,
-    target: tg.Target,
+    target: World,
     params: Params,
     options: Options,
     n_steps,
@@ -341,11 +412,18 @@ def advance(
     return jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), state))[1]
 
 
-def outcome(robot: Robot, state: PlanState, target: tg.Target, options: Options) -> Outcome:
-    """Final metrics of one lane (eq. 24, 36 and the enclosure checks)."""
-    tgt = fields.planning_target(target, options)
+def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> Outcome:
+    """Final metrics of one lane (eq. 24, 36 and the enclosure checks), the target posed
+    at the final time ``step T``."""
+    world = sc.of(target)
+    t = sc.time(world, state.step)
+    tgt = fields.planning_target(sc.at(world, t), options)
     kin = kinematics.forward(robot, state.q)
     side = metrics.sideways(robot, kin, tgt, options.n_grasp)
+    encircled = metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked)
+    started = state.encircled_at >= 0
+    held = (encircled & started & ~state.hold_broken
+            & (state.step - state.encircled_at >= options.hold_steps))
     return Outcome(
         status=state.status,
         steps=state.step,
@@ -367,17 +445,34 @@ def outcome(robot: Robot, state: PlanState, target: tg.Target, options: Options)
         opening=side.opening,
         blocked=side.blocked,
         axial_escape=metrics.axial_escape(robot, kin, tgt),
-        encircled=metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked),
+        encircled=encircled,
+        time_to_encircle=jnp.where(started, sc.time(world, state.encircled_at), jnp.nan),
+        held=held,
+        relative_speed=relative_speed(robot, state, world, t, tgt, options.n_grasp),
         q=state.q,
     )
 
 
+def relative_speed(robot: Robot, state: PlanState, world: sc.Scene, t, tgt: tg.Target,
+                   n_grasp: int) -> jnp.ndarray:
+    """``()`` the largest speed (m/s) of a grasping-segment backbone vertex (``M + 1`` of
+    them, ``metrics.grasp_chain``) relative to the target's surface point nearest it:
+    ``max_j |(P_j(q) - P_j(q_prev)) / T - v_tar(s_j, t)|``, ``s_j = P_j - d_j u_j``
+    (``target.cylinder_distance``), ``v_tar`` the body's point velocity at ``t``."""
+    now = metrics.grasp_chain(robot, kinematics.forward(robot, state.q), n_grasp)
+    before = metrics.grasp_chain(robot, kinematics.forward(robot, state.previous), n_grasp)
+    d, u = tg.cylinder_distance(tgt, now)
+    surface = now - d[..., None] * u
+    v = (now - before) / world.period - sc.surface_velocity(world, t, surface)
+    return jnp.max(vec.norm(v))
+
+
 def plan(
-    robot: Robot, q0: jnp.ndarray, target: tg.Target, params: Params, options: Options
+    robot: Robot, q0: jnp.ndarray, target: World, params: Params, options: Options
 ) -> Outcome:
     """One complete plan (one lane, no compaction): ``vmap`` it for a simple batch."""
     state = advance(robot, init_state(robot, q0, target), target, params, options,
-                    options.max_steps + 1)
+                    n_records(options))
     return outcome(robot, state, target, options)
 
 
@@ -390,7 +485,8 @@ class Trajectory(NamedTuple):
     Record ``k`` is the state *before* the ``k``-th call of ``step``: record 0 is the
     start, and record ``k`` holds the configuration after ``k`` eq. (35) updates while
     the plan runs. The plan's stop shows as the first record whose ``status`` is not
-    running (a repeat of the last configuration); later records repeat it.
+    running (a repeat of the last configuration); later records repeat it. With a hold
+    (``Options.hold_steps = H``), ``T = max_steps + 1 + H`` (``n_records``).
 
     Attributes:
       q: ``(T, 2S)`` configuration before the step (rad).
@@ -399,6 +495,9 @@ class Trajectory(NamedTuple):
       clearance: ``(T,)`` link-target clearance at ``q`` (m).
       f_rot, f_attp, f_atto: ``(T,)`` ``|F_rot|``, ``|F_attp|``, ``|F_atto|`` at ``q``.
       f_rep: ``(T,)`` ``sum_i |F_rep,i|`` at ``q``.
+      time: ``(T,)`` the record's time ``k T`` (s).
+      centre, axis: ``(T, 3)`` the target's centre (m) and unit axis at ``time``
+        (``Observation.target``).
     """
 
     q: jnp.ndarray
@@ -409,6 +508,14 @@ class Trajectory(NamedTuple):
     f_attp: jnp.ndarray
     f_atto: jnp.ndarray
     f_rep: jnp.ndarray
+    time: jnp.ndarray
+    centre: jnp.ndarray
+    axis: jnp.ndarray
+
+
+def n_records(options: Options) -> int:
+    """``T`` of a ``Trajectory``: ``max_steps + 1`` records, plus the hold's periods."""
+    return options.max_steps + 1 + options.hold_steps
 
 
 def record(state: PlanState, observation: Observation) -> Trajectory:
@@ -424,20 +531,24 @@ def record(state: PlanState, observation: Observation) -> Trajectory:
         f_attp=vec.norm(f.attp),
         f_atto=vec.norm(f.atto),
         f_rep=jnp.sum(vec.norm(f.rep)),
+        time=observation.time,
+        centre=observation.target.centre,
+        axis=observation.target.axis,
     )
 
 
 def rollout(
-    robot: Robot, q0: jnp.ndarray, target: tg.Target, params: Params, options: Options
+    robot: Robot, q0: jnp.ndarray, target: World, params: Params, options: Options
 ) -> Trajectory:
-    """Record every step of one plan with ``lax.scan`` (memory: ``(max_steps + 1)
-    x (2S + 7)`` numbers per lane)."""
+    """Record every step of one plan with ``lax.scan`` (memory: ``n_records(options)
+    x (2S + 14)`` numbers per lane)."""
 
     def body(state, _):
         new, obs = observed_step(robot, state, target, params, options)
         return new, record(state, obs)
 
-    _, traj = jax.lax.scan(body, init_state(robot, q0, target), None, length=options.max_steps + 1)
+    _, traj = jax.lax.scan(body, init_state(robot, q0, target), None,
+                           length=n_records(options))
     return traj
 
 
@@ -450,14 +561,15 @@ class LaneInit(Protocol):
 
     Args:
       q0: ``(2S,)`` start configuration (rad).
-      target: the lane's ``Target`` (scalar ``radius``/``length``, ``(3,)`` ``centre``/``axis``).
+      target: the lane's ``Target`` (scalar ``radius``/``length``, ``(3,)`` ``centre``/``axis``)
+        or ``scene.Scene`` (``World``).
 
     Returns:
       ``PlanState`` of one lane (``q`` ``(2S,)``, scalar counters, ``(n_links,)`` ``links``
       and ``delta``).
     """
 
-    def __call__(self, q0: jnp.ndarray, target: tg.Target) -> PlanState: ...
+    def __call__(self, q0: jnp.ndarray, target: World) -> PlanState: ...
 
 
 class LaneStep(Protocol):
@@ -466,14 +578,15 @@ class LaneStep(Protocol):
 
     Args:
       state: the lane's ``PlanState`` (as ``LaneInit`` returns it).
-      target: the lane's ``Target``. params: the lane's ``Params`` (scalar leaves).
+      target: the lane's ``World`` (``Target`` or ``Scene``). params: the lane's ``Params``
+        (scalar leaves).
 
     Returns:
       ``(PlanState, Observation)``: the state after the period, and what the period
       observed at ``state.q`` (scalars, ``(n_links,)`` ``links``, ``fields.Forces``).
     """
 
-    def __call__(self, state: PlanState, target: tg.Target,
+    def __call__(self, state: PlanState, target: World,
                  params: Params) -> tuple[PlanState, Observation]: ...
 
 
@@ -481,13 +594,13 @@ class LaneOutcome(Protocol):
     """``Lane.outcome``: the final metrics of one lane (``outcome``).
 
     Args:
-      state: the lane's final ``PlanState``. target: the lane's ``Target``.
+      state: the lane's final ``PlanState``. target: the lane's ``World``.
 
     Returns:
       ``Outcome`` of one lane (scalars, ``q`` ``(2S,)``).
     """
 
-    def __call__(self, state: PlanState, target: tg.Target) -> Outcome: ...
+    def __call__(self, state: PlanState, target: World) -> Outcome: ...
 
 
 class LaneRecord(Protocol):

@@ -124,7 +124,8 @@ def estimate(resolved: Resolved) -> Estimate:
     n_seg = resolved.robot.n_segments
     memory = rows * results.row_bytes(n_seg) * JOIN_COPIES
     memory += min(cfg.chunk_size, resolved.n_rounds) * n_var * LANE_BYTES
-    steps = sum(resolved.n_rounds * (v.options.max_steps + 1) for v in resolved.variants)
+    steps = sum(resolved.n_rounds * (v.options.max_steps + 1 + v.options.hold_steps)
+                for v in resolved.variants)
     return Estimate(rows, int(memory), int(steps), steps / REFERENCE_RATE)
 
 

@@ -27,15 +27,16 @@ import warnings
 from pathlib import Path
 from typing import Callable, Iterator, NamedTuple, Sequence
 
+import jax
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from jaxcr import engine, results, scenarios, storage
+from jaxcr import engine, results, scenarios, storage, worlds
 from jaxcr import planner as pl
 from jaxcr.config import Resolved, ResolvedVariant
 from jaxcr.params import Params
-from jaxcr.target import Target
+from jaxcr.scene import Scene
 
 
 def settings(resolved: Resolved) -> engine.Settings:
@@ -78,6 +79,14 @@ def start_configurations(resolved: Resolved, rounds: np.ndarray,
                                           cfg.c0_perturbation, resolved.dtype)
 
 
+def round_scenes(resolved: Resolved, members: Sequence[ResolvedVariant],
+                 ts: scenarios.TargetSet) -> list[Scene]:
+    """Each member's ``(R,)`` lane ``Scene`` of the rounds of ``ts``: their targets, and
+    the motion each member's ``world`` draws from the round's key (``worlds.scenes``)."""
+    return [worlds.scenes(v.world, resolved.config.seed, ts.round, ts.targets, resolved.dtype)
+            for v in members]
+
+
 class Planned(NamedTuple):
     """One member's plans over the rounds of a batch (numpy, leading axis R).
 
@@ -92,7 +101,7 @@ class Planned(NamedTuple):
 
 def plan_lanes(
     members: Sequence[ResolvedVariant],
-    targets: Target,
+    scenes: Sequence[Scene],
     starts: Sequence[np.ndarray],
     dtype: type,
     settings: engine.Settings,
@@ -104,10 +113,10 @@ def plan_lanes(
 
     Members sharing (robot, Options) share one compiled ``planner.make`` and run as one
     ``engine.run`` (``engine.record`` with ``record``): lanes = members x rounds, the
-    targets tiled block-wise, the ``Params`` stacked per lane; the result is sliced back
-    per member. A member is a ``ResolvedVariant`` (the tuner's candidates are variants
-    with other ``params``); ``starts[i]`` is member ``i``'s ``(R, 2S)`` start
-    configurations. Returns one ``Planned`` per member, in member order.
+    scenes concatenated block-wise, the ``Params`` stacked per lane; the result is sliced
+    back per member. A member is a ``ResolvedVariant`` (the tuner's candidates are
+    variants with other ``params``); ``scenes[i]`` is member ``i``'s ``(R,)`` lane
+    ``Scene`` (``round_scenes``) and ``starts[i]`` its ``(R, 2S)`` start configurations. Returns one ``Planned`` per member, in member order.
     ``on_chunk``, ``on_compile``: progress callbacks of ``engine.run``.
     """
     n = len(starts[0]) if len(starts) else 0
@@ -116,7 +125,7 @@ def plan_lanes(
         lead = members[group[0]]
         args = (pl.make(lead.robot, lead.options),
                 np.concatenate([starts[i] for i in group]),
-                engine.tile(targets, len(group)),
+                jax.tree.map(lambda *a: np.concatenate(a), *[scenes[i] for i in group]),
                 Params.stack([members[i].params for i in group], n, dtype), settings)
         if record:
             out, traj = engine.record(*args, on_compile=on_compile)
@@ -138,12 +147,14 @@ def plan_rounds(
     """Plan every variant on the given rounds (``plan_lanes``); returns the
     ``runs.parquet`` rows, in variant order, then rounds."""
     ts = round_targets(resolved, rounds)
+    scenes = round_scenes(resolved, resolved.variants, ts)
     starts = [start_configurations(resolved, rounds, v.c0) for v in resolved.variants]
-    planned = plan_lanes(resolved.variants, ts.targets, starts, resolved.dtype,
+    planned = plan_lanes(resolved.variants, scenes, starts, resolved.dtype,
                          settings(resolved), on_chunk=on_chunk, on_compile=on_compile)
     return pd.concat([results.outcome_rows(resolved.config.seed, v.name, ts, p.outcome,
-                                           resolved.robot.n_segments)
-                      for v, p in zip(resolved.variants, planned)], ignore_index=True)
+                                           resolved.robot.n_segments, s.motion)
+                      for v, p, s in zip(resolved.variants, planned, scenes)],
+                     ignore_index=True)
 
 
 def record_trajectories(resolved: Resolved, runs: pd.DataFrame,
@@ -160,8 +171,8 @@ def record_trajectories(resolved: Resolved, runs: pd.DataFrame,
     final = runs.set_index(["variant", "round"])["status"]
     chosen = tuple(v for v in resolved.variants if v.name in names)
     starts = [start_configurations(resolved, rounds, v.c0) for v in chosen]
-    planned = plan_lanes(chosen, ts.targets, starts, resolved.dtype, settings(resolved),
-                         record=True, on_compile=on_compile)
+    planned = plan_lanes(chosen, round_scenes(resolved, chosen, ts), starts, resolved.dtype,
+                         settings(resolved), record=True, on_compile=on_compile)
     frames = []
     for v, p in zip(chosen, planned):
         for i, r in enumerate(rounds):

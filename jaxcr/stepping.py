@@ -59,12 +59,16 @@ def cap(delta: jnp.ndarray, max_joint_step) -> jnp.ndarray:
 def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: jnp.ndarray,
               links: jnp.ndarray, target: tg.Target, n: int,
               limit: Callable[[jnp.ndarray], jnp.ndarray],
-              escape: jnp.ndarray | None = None) -> Move:
+              escape: jnp.ndarray | None = None, spread=0.0) -> Move:
     """The first acceptable of ``limit(q + delta / 2^i)``, i = 0..n, then (with ``escape``,
     ``(2S,)``) ``limit(q + escape / 2^j)``, j = 0..3.
 
     ``kin``: the kinematics at ``q``; ``links``: ``(n_links,)`` the link clearances at
-    ``q`` (``contact.link_clearances``). A candidate is acceptable when the path to it is
+    ``q`` (``contact.link_clearances``). ``target``: the target at the *end* of the
+    period, where the candidates are measured; ``spread`` (m, ``()``): how far any point
+    of the target may move over the period (``T scene.speed_bound``; 0 for a hovering
+    target), added to every link's motion bound, so a certified move is clear of the
+    moving target at every instant of the period. A candidate is acceptable when the path to it is
     certified clear of the solid target (its swept bound >= 0) or, when ``q`` itself
     overlaps the target, when the candidate's clearance is no worse than ``q``'s: once
     clear, the plan never touches the target again, on its configurations or between
@@ -72,7 +76,8 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
 
     The swept bound of a candidate is the better of two certificates: the direct one,
     ``contact.swept_clearance`` from ``q`` to it, and (when the limits cut no candidate,
-    so the halved candidates lie on the path to it) the chain of the intervals between
+    so the halved candidates lie on the path to it, and the target does not move, since
+    the halvings are measured at the period's end only) the chain of the intervals between
     consecutive halvings, each ``contact.swept_clearance`` with its share of the full
     step's ``contact.motion_bound``: the same clearances, a finer subdivision.
     """
@@ -84,7 +89,7 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
     cand = limit(q[None, :] + steps)  # (C, 2S)
     c_links = contact.link_clearances(robot, kinematics.forward(robot, cand), target)  # (C, L)
     swept = contact.swept_clearance(links[None, :], c_links,
-                                    contact.motion_bound(robot, kin, cand - q[None, :]))
+                                    contact.motion_bound(robot, kin, cand - q[None, :]) + spread)
     # the chain over the halvings: interval i between candidates i + 1 and i (length
     # 2^-(i+1) of the full step), and the first interval from q to candidate n
     full = contact.motion_bound(robot, kin, delta)  # (L,)
@@ -92,7 +97,7 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
     inner = contact.swept_clearance(half[1:], half[:-1], scale[1:, None] * full[None, :])
     first = contact.swept_clearance(links, half[n], scale[n] * full)
     chain = jax.lax.cummin(jnp.concatenate([inner, first[None]]), reverse=True)
-    on_path = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1)
+    on_path = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1) & (spread == 0)
     best = jnp.where(on_path, jnp.maximum(swept[: n + 1], chain), swept[: n + 1])
     swept = jnp.concatenate([best, swept[n + 1:]])
     now = jnp.min(links)

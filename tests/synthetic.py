@@ -73,6 +73,9 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
             self_clearance=extra.uniform(0.0, 0.1, n_rounds),
             opening=extra.uniform(0.0, 0.4, n_rounds), blocked=blocked,
             axial_escape=np.ones(n_rounds, bool), encircled=blocked & ~collided,
+            time_to_encircle=np.where(success, 0.1 * steps, np.nan),
+            held=success & blocked & ~collided,
+            relative_speed=extra.uniform(0.0, 0.1, n_rounds),
             q=q_final)
         rows.append(results.outcome_rows(seed, name, ts, out, robot.n_segments))
         for r in traj_rounds:
@@ -84,7 +87,10 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
                 status=np.array([planner.RUNNING] * n + [int(status[r])]),
                 gap=np.linspace(0.8, 0.2, n + 1), clearance=np.linspace(0.1, 0.01, n + 1),
                 f_rot=rng.uniform(0, 2, n + 1), f_attp=rng.uniform(0, 2, n + 1),
-                f_atto=rng.uniform(0, 2, n + 1), f_rep=rng.uniform(0, 2, n + 1))
+                f_atto=rng.uniform(0, 2, n + 1), f_rep=rng.uniform(0, 2, n + 1),
+                time=0.1 * np.arange(n + 1),
+                centre=np.tile(np.asarray(ts.targets.centre)[r], (n + 1, 1)),
+                axis=np.tile(np.asarray(ts.targets.axis)[r], (n + 1, 1)))
             trajs.append(results.trajectory_rows(name, r, rec, "unused", robot.n_segments))
     runs = pd.concat(rows, ignore_index=True)
     meta = results.describe(resolved)

@@ -28,11 +28,12 @@ def test_members_plan_as_they_would_alone_in_any_batch():
     ts = runner.round_targets(resolved, rounds)
     starts = [runner.start_configurations(resolved, rounds, v.c0) for v in resolved.variants]
     s = runner.settings(resolved)
-    both = runner.plan_lanes(resolved.variants, ts.targets, starts, resolved.dtype, s)
-    flipped = runner.plan_lanes(resolved.variants[::-1], ts.targets, starts[::-1],
+    scenes = runner.round_scenes(resolved, resolved.variants, ts)
+    both = runner.plan_lanes(resolved.variants, scenes, starts, resolved.dtype, s)
+    flipped = runner.plan_lanes(resolved.variants[::-1], scenes[::-1], starts[::-1],
                                 resolved.dtype, s)[::-1]
-    alone = [runner.plan_lanes([v], ts.targets, [q], resolved.dtype, s)[0]
-             for v, q in zip(resolved.variants, starts)]
+    alone = [runner.plan_lanes([v], [w], [q], resolved.dtype, s)[0]
+             for v, w, q in zip(resolved.variants, scenes, starts)]
     for a, b, c in zip(both, flipped, alone):
         for x, y, z in zip(a.outcome, b.outcome, c.outcome):
             np.testing.assert_array_equal(x, y)

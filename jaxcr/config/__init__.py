@@ -7,6 +7,8 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     rounds: 1000            # rounds per variant; table2/planar: leave out (= their 3 targets)
     precision: auto         # float32 | float64 | auto (float64 on CPU, float32 on GPUs)
     chunk_size: 250         # rounds per Parquet part
+    world: {period: 0.1, hold: 0.0, tumble_rate: 0.0, nutation: 90.0, drift_speed: 0.0,
+            density: 2700.0, lookahead: 0.0}   # time and target motion (ours; deg/s, m/s)
     scenario: {kind: box, r_tar: 0.12, target_length: 0.5,
                box: {x: [0.2, 0.4], y: [-0.2, 0.2], z: [0.3, 0.4]},
                axis_angle: [0.5236, 1.0472], delivery_bends: [-0.2, 0.0, 0.2],
@@ -18,7 +20,7 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     preset: paper_best      # a name in jaxcr.presets.PRESETS
     options: {}             # overrides of Options (n_grasp is computed, not set)
     params: {}              # overrides of Params
-    variants: [{name, preset?, options?, params?, c0?}, ...]
+    variants: [{name, preset?, options?, params?, c0?, world?}, ...]
     engine: {slots: null, chunk_steps: 8, cpu_devices: null, compilation_cache: true,
              compilation_cache_dir: null, cpu_fma: false}
     trajectories: {rounds: [], variants: []}   # rounds to record per step; [] variants = all
@@ -32,7 +34,8 @@ between different experiments.
 
 Every variant is resolved in this order: its own ``preset`` if it names one, else the
 top-level ``preset`` (a variant's preset replaces the top-level one: it is a whole reading)
--> top-level ``options``/``params`` -> the variant's ``options``/``params``;
+-> top-level ``options``/``params`` -> the variant's ``options``/``params`` (and its
+``world`` over the top-level ``world``);
 its start configuration is its own ``c0``, else the top-level ``c0``, else the scenario
 kind's C0.
 
@@ -56,7 +59,8 @@ from jaxcr.config.models import (MAX_GRID_POINTS, MAX_TRAJECTORY_ROUNDS, Box, Co
                                  Distributed, Engine, Finite, Grid, Limits, OptionsOverrides,
                                  PaperRef, ParamsOverrides, PosFloat, PosInt, PresetName,
                                  Range, RobotOverrides, Scenario, Strict, Trajectories,
-                                 Variant, apply_overrides, parse, validate_data, variant_c0)
+                                 Variant, World, WorldOverrides, apply_overrides, parse,
+                                 validate_data, variant_c0)
 from jaxcr.config.resolve import (Resolved, ResolvedVariant, load, paper_applies,
                                   paper_values, resolve)
 from jaxcr.config.yamlfile import MAX_YAML_CHARS, MAX_YAML_NODES, parse_yaml, read_mapping
@@ -66,6 +70,6 @@ __all__ = ["MAX_GRID_POINTS", "MAX_TRAJECTORY_ROUNDS", "MAX_YAML_CHARS", "MAX_YA
            "Box", "Config", "ConfigError", "Distributed", "Engine", "Finite", "Grid", "Limits",
            "OptionsOverrides", "PaperRef", "ParamsOverrides", "PosFloat", "PosInt",
            "PresetName", "Range", "RobotOverrides", "Resolved", "ResolvedVariant", "Scenario",
-           "Strict", "Trajectories", "Variant", "apply_overrides", "load", "paper_applies",
+           "Strict", "Trajectories", "Variant", "World", "WorldOverrides", "apply_overrides", "load", "paper_applies",
            "paper_values", "parse", "parse_yaml", "read_mapping", "resolve", "validate_data",
            "variant_c0"]

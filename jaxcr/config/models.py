@@ -89,10 +89,11 @@ class RobotOverrides(Strict):
 
 def _options_model() -> type[BaseModel]:
     """Overrides of ``Options``: one optional field per choice in ``CHOICES`` (values
-    from the ``Literal`` types) plus the positive integers; ``n_grasp`` is computed."""
+    from the ``Literal`` types) plus the positive integers; ``n_grasp`` and ``hold_steps``
+    are computed."""
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(Options):
-        if f.name == "n_grasp":
+        if f.name in ("n_grasp", "hold_steps"):
             continue
         if f.name in CHOICES:
             fields[f.name] = (Optional[Literal[CHOICES[f.name]]], None)  # type: ignore[valid-type]
@@ -116,6 +117,59 @@ def _params_model() -> type[BaseModel]:
     return create_model("ParamsOverrides", __base__=Strict, **fields)
 
 
+NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+#: The largest tumble rate (deg/s) a config may ask for: half a turn per second, far
+#: beyond any capture study (they test up to 10 deg/s); above it the plan's 10 Hz
+#: clock could not follow the target anyway.
+MAX_TUMBLE_RATE = 180.0
+#: The largest drift speed (m/s): the arm reaches about 1 m, so a target faster than
+#: this crosses its workspace within a second.
+MAX_DRIFT_SPEED = 1.0
+#: The most hold periods (``hold / period``) a plan may take (the trajectory records
+#: grow with them).
+MAX_HOLD_STEPS = 100_000
+
+
+def _rate(hi: float):
+    """A number in ``[0, hi]`` or a ``[min, max]`` range of them (drawn per round)."""
+    one = Annotated[float, Field(ge=0, le=hi, allow_inf_nan=False)]
+    return one | Annotated[list[one], Field(min_length=2, max_length=2)]
+
+
+class World(Strict):
+    """The space world the plan runs in (ours; docs/MODEL.md "Time" and "Target
+    motion"): the planning clock, the hold after encircling, the target's motion.
+
+    ``period``: the planning period ``T`` (s); step ``k`` is at ``k T``. ``hold``: ``H``
+    (s), how long after the stop test first holds the plan must keep the target
+    encircled (``Options.hold_steps = ceil(H / T)``; 0: stop there, as the paper).
+    ``tumble_rate``: the precession rate ``w_p`` (deg/s), a number or a ``[min, max]``
+    range drawn uniformly per round. ``nutation``: the angle (deg) between the angular
+    momentum and the target's axis (90: flat spin, the state a rocket body settles in;
+    0: pure spin about its own axis). The momentum direction's azimuth about the axis is
+    drawn per round. ``drift_speed``: the centre's constant speed (m/s; number or
+    range), its direction uniform on the sphere per round. ``density``: kg/m^3 of the
+    solid cylinder (mass and momentum only). ``lookahead``: how far ahead (s) the
+    planner's fields see the target (prediction, ours; 0: where it is now).
+    """
+
+    period: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] = 0.1
+    hold: Annotated[float, Field(ge=0, le=3600, allow_inf_nan=False)] = 0.0
+    tumble_rate: _rate(MAX_TUMBLE_RATE) = 0.0  # type: ignore[valid-type]
+    nutation: Annotated[float, Field(ge=0, le=90, allow_inf_nan=False)] = 90.0
+    drift_speed: _rate(MAX_DRIFT_SPEED) = 0.0  # type: ignore[valid-type]
+    density: Annotated[float, Field(gt=0, le=1e5, allow_inf_nan=False)] = 2700.0
+    lookahead: Annotated[float, Field(ge=0, le=60, allow_inf_nan=False)] = 0.0
+
+
+def _world_overrides() -> type[BaseModel]:
+    """``World`` with every field optional (a variant's own world, layered on top)."""
+    fields = {name: (Optional[f.annotation], None) for name, f in World.model_fields.items()}
+    return create_model("WorldOverrides", __base__=Strict, **fields)
+
+
+WorldOverrides = _world_overrides()
 OptionsOverrides = _options_model()
 ParamsOverrides = _params_model()
 PresetName = Literal[tuple(presets.PRESETS)]  # type: ignore[valid-type]
@@ -129,6 +183,7 @@ class Variant(Strict):
     options: OptionsOverrides = OptionsOverrides()
     params: ParamsOverrides = ParamsOverrides()
     c0: Optional[list[Finite]] = None
+    world: WorldOverrides = WorldOverrides()
 
 
 class Engine(Strict):
@@ -223,6 +278,7 @@ class Config(Strict):
     precision: Literal["auto", "float32", "float64"] = "auto"
     chunk_size: PosInt = 250
     scenario: Scenario = Scenario()
+    world: World = World()
     c0: Optional[list[Finite]] = None
     c0_perturbation: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     robot: RobotOverrides = RobotOverrides()
@@ -238,7 +294,9 @@ class Config(Strict):
 
 
 _SPECIAL_KEYS = {("options", "n_grasp"):
-                 "not settable: n_grasp is computed with grasping.n_grasp(robot, scenario.r_tar)"}
+                 "not settable: n_grasp is computed with grasping.n_grasp(robot, scenario.r_tar)",
+                 ("options", "hold_steps"):
+                 "not settable: hold_steps is computed from world.hold / world.period"}
 
 
 def validate_data(data: dict, model: type[Config] = Config) -> Config:

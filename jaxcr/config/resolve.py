@@ -20,7 +20,8 @@ import numpy as np
 from pydantic import BaseModel
 
 from jaxcr import grasping, presets, runtime, scenarios
-from jaxcr.config.models import MAX_GRID_POINTS, Config, PaperRef, parse, top_c0, variant_c0
+from jaxcr.config.models import (MAX_GRID_POINTS, MAX_HOLD_STEPS, Config, PaperRef, World,
+                                 parse, top_c0, variant_c0)
 from jaxcr.errors import ConfigError, show, suggest
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -36,6 +37,8 @@ class ResolvedVariant:
       robot: its ``Robot``. options: its ``Options`` (``n_grasp`` from eq. 23).
       params: its ``Params`` (Python floats).
       c0: its start configuration ``(2S,)`` (rad).
+      world: its ``World`` (the top-level ``world`` with the variant's own on top;
+        ``Options.hold_steps`` is computed from it).
     """
 
     name: str
@@ -43,16 +46,25 @@ class ResolvedVariant:
     options: Options
     params: Params
     c0: tuple[float, ...]
+    world: World = World()
 
     def to_dict(self) -> dict:
-        """Plain JSON-able description (for metadata and the digest)."""
-        return {
+        """Plain JSON-able description (for metadata and the digest). A hovering world
+        (``World()``) and ``hold_steps = 0`` are left out, so runs from before the
+        world existed keep their digest (``results.reader`` fills them back in)."""
+        options = _plain(dataclasses.asdict(self.options))
+        if options["hold_steps"] == 0:
+            del options["hold_steps"]
+        out = {
             "name": self.name,
             "robot": _plain(dataclasses.asdict(self.robot)),
-            "options": _plain(dataclasses.asdict(self.options)),
+            "options": options,
             "params": _plain(dataclasses.asdict(self.params)),
             "c0": [float(q) for q in self.c0],
         }
+        if self.world != World():
+            out["world"] = self.world.model_dump(mode="json")
+        return out
 
 
 def _plain(d: Any) -> Any:
@@ -259,9 +271,35 @@ def _variants(config: Config, robot: Robot, n_grasp: int) -> tuple[ResolvedVaria
         pars = _layer(base["params"], config.params)
         opts, pars = _layer(opts, v.options), _layer(pars, v.params)
         opts["n_grasp"] = n_grasp
+        world = _world(config, i)
+        opts["hold_steps"] = hold_steps(world)
         out.append(ResolvedVariant(v.name, robot, Options(**opts), Params(**pars),
-                                   variant_c0(config, i)))
+                                   variant_c0(config, i), world))
     return tuple(out)
+
+
+def hold_steps(world: World) -> int:
+    """``ceil(hold / period)``: the periods of the hold (a hold that is a whole number of
+    periods to 1e-9 is exactly that many)."""
+    return int(math.ceil(world.hold / world.period - 1e-9)) if world.hold > 0 else 0
+
+
+def _world(config: Config, index: int) -> World:
+    """Variant ``index``'s ``World``: the top-level one with the variant's own fields on
+    top; ``ConfigError`` naming the field for a reversed range or a hold of more than
+    ``MAX_HOLD_STEPS`` periods."""
+    own = config.variants[index].world.model_dump(exclude_none=True)
+    world = World.model_validate({**config.world.model_dump(), **own})
+    where = (lambda k: f"variants.{index}.world.{k}") if own else (lambda k: f"world.{k}")
+    for key in ("tumble_rate", "drift_speed"):
+        value = getattr(world, key)
+        if isinstance(value, list):
+            _check_range(where(key) if key in own or not own else f"world.{key}", value)
+    if hold_steps(world) > MAX_HOLD_STEPS:
+        key = "hold" if "hold" in own or not own else "period"
+        raise ConfigError(where(key), f"expected hold / period <= {MAX_HOLD_STEPS} periods, "
+                                      f"got {world.hold:g} s / {world.period:g} s")
+    return world
 
 
 def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: str) -> str:
@@ -272,6 +310,10 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
     exclude: dict = {"limits": True, "distributed": True}
     if config.scenario.invalid_starts == "keep":
         exclude["scenario"] = {"invalid_starts"}
+    if config.world == World():  # hovering: runs from before the world keep their digest
+        exclude["world"] = True
+    if all(not v.world.model_dump(exclude_none=True) for v in config.variants):
+        exclude["variants"] = {"__all__": {"world"}}
     blob = {"config": config.model_dump(mode="python", exclude=exclude),
             "variants": [v.to_dict() for v in variants], "precision": precision}
     text = json.dumps(blob, sort_keys=True, default=str)

@@ -27,6 +27,7 @@ import pyarrow.parquet as pq
 from jaxcr import scenarios, storage
 from jaxcr import planner as pl
 from jaxcr.errors import ResultsError
+from jaxcr.motion import Motion
 
 METADATA_KEY = b"jaxcr"
 RUNS = "runs.parquet"
@@ -59,14 +60,18 @@ variant           str    variant name (config order)
 round             int    round index; its target depends on (seed, round) only
 seed              int    experiment seed
 label             str    target label (P1-P3, delivery bend) or empty
-target_x          float  target centre O_tar, x (m)
-target_y          float  target centre O_tar, y (m)
-target_z          float  target centre O_tar, z (m)
+target_x          float  target centre O_tar, x (m; runs: at t = 0; trajectories: at the row's
+                         time)
+target_y          float  target centre O_tar, y (m; as target_x)
+target_z          float  target centre O_tar, z (m; as target_x)
 axis_angle        float  target axis = Rz(axis_angle) e_y before the sign option (rad)
 r_tar             float  target radius (m)
 target_length     float  target length L (m; scenario.target_length)
 rejected_draws    int    target draws rejected because they overlapped the arm at its start
                          (scenario.invalid_starts: resample; 0 with keep)
+tumble_rate       float  the target's tumble (precession) rate w_p (deg/s; world.tumble_rate; 0:
+                         it does not turn)
+drift_speed       float  the speed of the target's centre (m/s; world.drift_speed)
 success           bool   the stop test stopped the plan: the paper's ||P_A P_E|| < 2 r_tar (eq.
                          24), or with stop_test=encircled the encircled test (ours)
 collision_free    bool   success and not collided: the whole swept path clear of the solid
@@ -88,6 +93,14 @@ plane_offset      float  mean axial offset of the grasping segments from O_tar (
 encircled         bool   the outcome (metrics.encircled): the swept path clear of the solid
                          target and of the arm itself, and the final grasping segments block the
                          target's sideways escape (blocked)
+held              bool   the stop test held, and every configuration of the hold after it
+                         (world.hold) encircled the moving target, and the plan is encircled
+                         (no hold: success and encircled)
+time_to_encircle  float  when the stop test first held (s; its step times world.period; nan:
+                         never)
+relative_speed    float  at the end: the largest speed of a grasping-segment backbone vertex
+                         relative to the target's surface point nearest it (m/s; the
+                         soft-capture figure)
 swept_clearance   float  certified lower bound on the clearance over the whole swept path, start
                          and motion between configurations included (m)
 self_clearance    float  smallest clearance between link tubes that share no joint over the
@@ -111,6 +124,11 @@ f_rot             float  |F_rot| at this configuration (eq. 27)
 f_attp            float  |F_attp| at this configuration (eq. 30)
 f_atto            float  |F_atto| at this configuration (eq. 32)
 f_rep             float  sum_i |F_rep,i| at this configuration (eq. 33)
+time              float  the row's time: step times world.period (s)
+axis_x            float  the target's unit axis at the row's time, x (as the scenario gives it,
+                         before the sign option)
+axis_y            float  as axis_x, y
+axis_z            float  as axis_x, z
 """
 
 
@@ -130,13 +148,16 @@ def _parse_columns(table: str) -> dict[str, tuple[str, str]]:
 COLUMN_DOCS: dict[str, tuple[str, str]] = _parse_columns(_COLUMN_TABLE)
 #: The column order of each table; ``"q"`` stands for ``q_columns(S)``.
 RUN_LAYOUT = ("variant", "round", "seed", "label", "target_x", "target_y", "target_z",
-              "axis_angle", "r_tar", "target_length", "rejected_draws", "success",
-              "collision_free", "encircled", "status", "steps", "axis_error", "final_gap",
+              "axis_angle", "r_tar", "target_length", "rejected_draws", "tumble_rate",
+              "drift_speed", "success", "collision_free", "encircled", "held", "status",
+              "steps", "time_to_encircle", "axis_error", "final_gap",
               "min_clearance", "swept_clearance", "self_clearance", "collided", "hit_limit",
               "max_dq", "enveloping_angle", "enclosed", "plane_offset", "opening", "blocked",
-              "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls", "q")
+              "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls",
+              "relative_speed", "q")
 TRAJECTORY_LAYOUT = ("variant", "round", "step", "q", "status", "gap", "clearance", "f_rot",
-                     "f_attp", "f_atto", "f_rep")
+                     "f_attp", "f_atto", "f_rep", "time", "target_x", "target_y", "target_z",
+                     "axis_x", "axis_y", "axis_z")
 
 
 def q_columns(n_segments: int) -> list[str]:
@@ -191,10 +212,11 @@ def _frame(columns: Sequence[Column], values: dict[str, Any], n: int) -> pd.Data
 
 
 def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outcome,
-                 n_segments: int) -> pd.DataFrame:
+                 n_segments: int, motion: Motion | None = None) -> pd.DataFrame:
     """The ``runs.parquet`` rows of one variant over the rounds of ``ts`` (``out``:
-    numpy ``Outcome`` arrays of the same rounds). The outcome ``encircled`` is the
-    planner's (``metrics.encircled``), copied, not decided again."""
+    numpy ``Outcome`` arrays of the same rounds; ``motion``: the variant's ``Motion`` of
+    those rounds, leaves ``(R, ...)``, ``None``: the target hovers). The outcome
+    ``encircled`` is the planner's (``metrics.encircled``), copied, not decided again."""
     centre = np.asarray(ts.targets.centre, np.float64)
     success = np.asarray(out.success, bool)
     swept = np.asarray(out.swept_clearance, np.float64)
@@ -205,6 +227,12 @@ def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outco
         "target_x": centre[:, 0], "target_y": centre[:, 1], "target_z": centre[:, 2],
         "axis_angle": ts.axis_angle, "r_tar": ts.targets.radius,
         "target_length": ts.targets.length, "rejected_draws": ts.rejected,
+        "tumble_rate": 0.0 if motion is None else np.degrees(np.asarray(motion.tumble_rate,
+                                                                        np.float64)),
+        "drift_speed": 0.0 if motion is None else np.linalg.norm(
+            np.asarray(motion.velocity, np.float64), axis=-1),
+        "held": out.held, "time_to_encircle": out.time_to_encircle,
+        "relative_speed": out.relative_speed,
         "success": success, "collision_free": success & ~np.asarray(out.collided, bool),
         "encircled": out.encircled,
         "status": [pl.STATUS_NAMES[int(s)] for s in out.status],
@@ -242,8 +270,11 @@ def trajectory_rows(variant: str, round_: int, traj: pl.Trajectory, final_status
     q = np.asarray(traj.q[:end], np.float64)
     values = {"variant": variant, "round": round_, "step": np.arange(end), "status": names}
     values.update({c: q[:, j] for j, c in enumerate(q_columns(n_segments))})
-    for k in ("gap", "clearance", "f_rot", "f_attp", "f_atto", "f_rep"):
+    for k in ("gap", "clearance", "f_rot", "f_attp", "f_atto", "f_rep", "time"):
         values[k] = np.asarray(getattr(traj, k)[:end], np.float64)
+    for k, field in (("target", "centre"), ("axis", "axis")):
+        a = np.asarray(getattr(traj, field)[:end], np.float64)
+        values.update({f"{k}_{c}": a[:, j] for j, c in enumerate("xyz")})
     return _frame(trajectory_columns(n_segments), values, end)
 
 

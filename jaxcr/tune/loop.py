@@ -88,8 +88,8 @@ class Tuner:
         values = self.space.values(u)
         members = [dataclasses.replace(v, params=p) for val in values
                    for v, p in zip(res.variants, self.space.params(res.variants, val))]
-        planned = runner.plan_lanes(members, ts.targets, starts * len(values), res.dtype,
-                                    self.settings)
+        planned = runner.plan_lanes(members, runner.round_scenes(res, members, ts),
+                                    starts * len(values), res.dtype, self.settings)
         shape = (len(values), len(res.variants), len(rounds))
         return {f: np.stack([np.asarray(getattr(p.outcome, f), np.float64) for p in planned]
                             ).reshape(shape) for f in OUTCOME_FIELDS}
