@@ -255,7 +255,7 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
 
 def physics(
     robot: Robot, q: jnp.ndarray, target: World, params: Params, options: Options,
-    step: jnp.ndarray | int = 0,
+    step: jnp.ndarray | int = 0, holding: jnp.ndarray | bool = False,
 ) -> Transition:
     """One planning period of one lane at ``q`` (planning step ``step``): observe, then
     move (Figure 5).
@@ -266,7 +266,10 @@ def physics(
     observation, the stop test and the hold's test see it at ``t``; a move is measured
     against it at ``t + T`` and certified with its motion over the period
     (``stepping.backtrack``'s ``spread``; with ``cap``, the next observation's
-    ``delta``). A hovering target gives the same values at every ``t``.
+    ``delta``). A hovering target gives the same values at every ``t``. While
+    ``holding`` (the hold after the stop test, ``Options.hold_steps > 0``) the move is
+    the tracking step ``stepping.follow`` instead (the arm rides along with the target;
+    it stands still beside a hovering one), certified the same way.
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -301,6 +304,13 @@ def physics(
     if options.step_control == "slide":
         dq, escape = stepping.slide(robot, q, kin, dq, seen, params)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
+    if options.hold_steps > 0:
+        ride = stepping.follow(robot, q, kin, tgt, sc.surface_velocity(world, t, kin.key_points),
+                               world.period, params)
+        tracking = holding | stop  # from the period the stop test first holds in
+        delta = jnp.where(tracking, ride, delta)
+        if escape is not None:
+            escape = jnp.where(tracking, ride, escape)
 
     def limit(x):
         return jnp.clip(x, -robot.q_max, robot.q_max) if options.joint_limits == "clip" else x
@@ -343,7 +353,7 @@ def observed_step(
 ) -> tuple[PlanState, Observation]:
     """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
     q = state.q
-    tr = physics(robot, q, target, params, options, state.step)
+    tr = physics(robot, q, target, params, options, state.step, state.encircled_at >= 0)
     g, c = tr.observation.gap, tr.observation.clearance
     finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(g)
     holding = state.encircled_at >= 0

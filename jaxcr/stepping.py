@@ -109,6 +109,28 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
                 jnp.where(stalled, jnp.inf, swept[i]))
 
 
+def follow(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, target: tg.Target,
+           velocity: jnp.ndarray, period, params: Params, reach: float = 0.05) -> jnp.ndarray:
+    """``(2S,)`` the joint step that carries the key points near the target along with it
+    over one period (ours; the hold's tracking step, ``planner.physics``)::
+
+        argmin_dq  sum_i w_i |J_i dq - T v_i|^2 + lambda |dq|^2,   w_i = relu(reach - d_i) / reach
+
+    (damped least squares, ``lambda = lm_damping``; ``J_i`` the key point Jacobians,
+    ``kinematics.key_point_jacobians``; ``d_i`` key point ``i``'s clearance,
+    ``contact.point_clearance``; ``v_i`` (``(K, 3)`` ``velocity``) the target body's
+    velocity at key point ``i``), capped at ``max_joint_step``. Exactly zero for a
+    hovering target: the arm then stands still.
+    """
+    d, _ = contact.point_clearance(robot, target, kin.key_points)
+    w = jax.nn.relu(reach - d) / reach
+    jac = kinematics.key_point_jacobians(robot, q, kin)  # (K, 3, 2S)
+    eye = jnp.eye(q.shape[0], dtype=q.dtype)
+    a = jnp.einsum("k,kia,kib->ab", w, jac, jac) + params.lm_damping * eye
+    b = jnp.einsum("k,kia,ki->a", w, jac, period * velocity)
+    return cap(jnp.linalg.solve(a, b), params.max_joint_step)
+
+
 def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndarray,
           target: tg.Target, params: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
     """``dq`` without the part that drives near key points into the target, and the
