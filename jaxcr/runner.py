@@ -280,7 +280,8 @@ def finish(resolved: Resolved, out: Path, manifest: dict, meta: dict,
     summary = results.summarize(runs, resolved.variant_names, resolved.paper)
     storage.atomic_write_text(out / results.SUMMARY_CSV, summary.to_csv(index=False))
     note = results.paper_note(resolved.config, resolved.robot)
-    storage.atomic_write_text(out / results.SUMMARY_MD, results.summary_markdown(summary, note))
+    storage.atomic_write_text(out / results.SUMMARY_MD,
+                              results.summary_markdown(summary, note, results.moves(runs)))
     manifest["complete"] = True
     storage.write_manifest(out, manifest)
     return runs

@@ -44,7 +44,11 @@ def summarize(runs: pd.DataFrame, names: Sequence[str],
     whose start is clear), ``axial_escape_rate`` (among the encircled rounds: the
     target can slide out along its axis); ``rejected_draws`` (mean target draws
     rejected per round, ``scenario.invalid_starts: resample``) and ``max_step`` (the
-    largest single-step ``max |delta q|`` of any round, rad).
+    largest single-step ``max |delta q|`` of any round, rad). The moving target's (ours;
+    NaN for folders written before these columns): ``held_rate`` with ``_lo``/``_hi``,
+    ``tumble_rate`` (deg/s) and ``drift_speed`` (m/s) means over the rounds,
+    ``time_to_encircle`` (the median over the rounds whose stop test held, s) and
+    ``relative_speed`` (the median over the held rounds, m/s).
     """
     paper = paper or {}
     nan = lambda x: float("nan") if x is None else float(x)  # noqa: E731
@@ -76,11 +80,42 @@ def summarize(runs: pd.DataFrame, names: Sequence[str],
             _, half, _ = aggregate.mean_interval(d[key].to_numpy(float)[ok])
             row.update({key: float(getattr(agg, key)), f"{key}_ci": half})
         row["min_clearance"] = float(d["min_clearance"].mean()) if n else float("nan")
+        row.update(_moving(d))
         ref = paper.get(name, PaperRef())
         row.update({"paper_success_rate": nan(ref.success_rate),
                     "paper_axis_error": nan(ref.axis_error), "paper_steps": nan(ref.steps)})
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _moving(d: pd.DataFrame) -> dict[str, float]:
+    """The moving target's summary columns of one variant's rows (``summarize``)."""
+    nan = float("nan")
+    if "held" not in d.columns:  # written before the clock existed
+        return {"held_rate": nan, "held_rate_lo": nan, "held_rate_hi": nan,
+                "tumble_rate": nan, "drift_speed": nan, "time_to_encircle": nan,
+                "relative_speed": nan}
+    row: dict[str, float] = {}
+    held = d["held"].to_numpy(bool)
+    _rate(row, "held_rate", aggregate.rate(held), held)
+    t = d["time_to_encircle"].to_numpy(float)
+    t = t[np.isfinite(t)]
+    speed = d["relative_speed"].to_numpy(float)[held]
+    row.update({"tumble_rate": float(d["tumble_rate"].mean()) if len(d) else nan,
+                "drift_speed": float(d["drift_speed"].mean()) if len(d) else nan,
+                "time_to_encircle": float(np.median(t)) if t.size else nan,
+                "relative_speed": float(np.median(speed)) if speed.size else nan})
+    return row
+
+
+def moves(runs: pd.DataFrame) -> bool:
+    """Whether ``runs`` plan a moving target or a hold that changed an outcome: then the
+    Markdown summary shows ``held`` and the time to encircle."""
+    if "held" not in runs.columns:
+        return False
+    still = (runs["tumble_rate"] == 0) & (runs["drift_speed"] == 0)
+    plain = runs["held"] == (runs["success"] & runs["encircled"])
+    return not bool((still & plain).all())
 
 
 def _fmt(x: float, spec: str) -> str:
@@ -93,15 +128,22 @@ def markdown_cell(text: Any) -> str:
     return text.replace("\\", "\\\\").replace("|", "\\|")
 
 
-def summary_markdown(summary: pd.DataFrame, note: str = "") -> str:
+def summary_markdown(summary: pd.DataFrame, note: str = "", moving: bool = False) -> str:
     """Markdown table, ours and the paper's side by side (variant names escaped,
-    ``markdown_cell``); ``note`` (e.g. why the paper's values are not shown) follows it."""
+    ``markdown_cell``); ``note`` (e.g. why the paper's values are not shown) follows it.
+    With ``moving`` (``moves(runs)``) it adds the tumble rate, the drift speed, ``held``
+    (with its 95 % interval) and the median time to encircle."""
     head = ("| variant | rounds | success (ours) | success (paper) | axis error (ours) | "
             "axis error (paper) | steps (ours) | steps (paper) | collision-free | "
             "enclosed success | encircled | mean min clearance (m) |")
-    lines = [head, "|" + "---|" * 12]
+    n_cols = 12
+    if moving:
+        head += (" tumble (deg/s) | drift (m/s) | held [95 % CI] | median time to encircle "
+                 "(s) |")
+        n_cols += 4
+    lines = [head, "|" + "---|" * n_cols]
     for r in summary.itertuples(index=False):
-        lines.append(
+        line = (
             f"| {markdown_cell(r.variant)} | {r.rounds} | {_fmt(r.success_rate, '.1%')} | "
             f"{_fmt(r.paper_success_rate, '.1%')} | {_fmt(r.axis_error, '.5f')} | "
             f"{_fmt(r.paper_axis_error, '.5f')} | {_fmt(r.steps, '.2f')} | "
@@ -109,6 +151,11 @@ def summary_markdown(summary: pd.DataFrame, note: str = "") -> str:
             f"{_fmt(r.enclosed_success_rate, '.1%')} | {_fmt(r.encircled_rate, '.1%')} | "
             f"{_fmt(r.min_clearance, '.4f')} |"
         )
+        if moving:
+            line += (f" {_fmt(r.tumble_rate, '.3g')} | {_fmt(r.drift_speed, '.3g')} | "
+                     f"{_fmt(r.held_rate, '.1%')} [{_fmt(r.held_rate_lo, '.1%')}, "
+                     f"{_fmt(r.held_rate_hi, '.1%')}] | {_fmt(r.time_to_encircle, '.1f')} |")
+        lines.append(line)
     if note:
         lines += ["", " ".join(note.split())]
     return "\n".join(lines) + "\n"
