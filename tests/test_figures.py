@@ -24,6 +24,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from jaxcr import figures, kinematics, results
+from jaxcr.aggregate import wilson_interval
+from jaxcr.figures import tumbling
+from jaxcr.figures.animation import plan_frames
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
@@ -283,6 +286,164 @@ def test_safe_names():
             == "repulsion_distance_axis_with_posture")
 
 
+# ------------------------------------------------------------------------------ moving target
+
+
+def _sweep_runs(rates=(0.0, 2.0, 5.0), drifts=(0.0,), families=("paper_best_", "")) -> pd.DataFrame:
+    """Runs of a rate (or drift) sweep: variants ``<family>rate_<r>``, a different round
+    count per point, held and times drawn from a seeded generator (some never encircle)."""
+    rng = np.random.default_rng(7)
+    rows = []
+    for fam in families:
+        for i, r in enumerate(rates):
+            for j, v in enumerate(drifts):
+                n = 9 + 4 * i + j
+                held = rng.random(n) < 0.8 - 0.1 * i
+                t = np.where(rng.random(n) < 0.7, rng.uniform(1.0, 6.0, n), np.nan)
+                name = f"{fam}rate_{r:g}" + (f"_drift_{v:g}" if len(drifts) > 1 else "")
+                rows.append(pd.DataFrame({
+                    "variant": name, "round": np.arange(n), "tumble_rate": r,
+                    "drift_speed": v, "held": held, "time_to_encircle": t}))
+    return pd.concat(rows, ignore_index=True)
+
+
+def _by_gid(ax, kind: str) -> dict:
+    return {a.get_gid().split(":", 1)[1]: a for a in (*ax.lines, *ax.collections)
+            if str(a.get_gid()).startswith(kind + ":")}
+
+
+def test_tumbling_figure_draws_rates_and_wilson_intervals():
+    runs = _sweep_runs()
+    assert [tumbling.family(v) for v in ("paper_best_rate_2", "rate_5", "paper_best/rate_0.5",
+                                         "with_posture", "enveloping_rate_2_drift_0.01",
+                                         "drift_2mm", "lookahead_0.5")] == [
+        "paper_best", tumbling.ALL_VARIANTS, "paper_best", "with_posture", "enveloping",
+        tumbling.ALL_VARIANTS, "lookahead_0.5"]
+    fig = figures.fig_tumbling(runs, title="sweep")
+    assert isinstance(fig, Figure)
+    _labelled(fig)
+    ax_a, ax_b = fig.axes
+    assert ax_a.get_xlabel() == ax_b.get_xlabel() == "tumble rate $\\omega_p$ (deg/s)"
+    assert "stop test held" in ax_b.get_title()
+    held, ci = _by_gid(ax_a, "held"), _by_gid(ax_a, "held_ci")
+    times, iqr = _by_gid(ax_b, "time"), _by_gid(ax_b, "time_iqr")
+    assert set(held) == set(ci) == set(times) == set(iqr) == {"paper_best", tumbling.ALL_VARIANTS}
+    fam = runs["variant"].map(tumbling.family)
+    for f in held:
+        d = runs[fam == f]
+        by_rate = d.groupby("tumble_rate")
+        np.testing.assert_array_equal(held[f].get_xdata(), [0.0, 2.0, 5.0])
+        np.testing.assert_allclose(held[f].get_ydata(), by_rate["held"].mean().to_numpy())
+        want = [wilson_interval(int(g["held"].sum()), len(g)) for _, g in by_rate]
+        segs = np.array(ci[f].get_segments())  # (points, 2 ends, xy)
+        np.testing.assert_allclose(segs[:, :, 0], [[0, 0], [2, 2], [5, 5]])
+        np.testing.assert_allclose(segs[:, :, 1], want, rtol=1e-12)
+        finite = by_rate["time_to_encircle"]
+        np.testing.assert_allclose(times[f].get_ydata(), finite.median().to_numpy())
+        q = np.array([[np.nanpercentile(g["time_to_encircle"], p) for p in (25, 75)]
+                      for _, g in by_rate])
+        np.testing.assert_allclose(np.array(iqr[f].get_segments())[:, :, 1], q)
+    # a point where no round encircled is left out of (b), kept in (a)
+    none = runs.assign(time_to_encircle=np.where(runs["tumble_rate"] == 5.0, np.nan,
+                                                  runs["time_to_encircle"]))
+    fig = figures.fig_tumbling(none)
+    for f, line in _by_gid(fig.axes[1], "time").items():
+        np.testing.assert_array_equal(line.get_xdata(), [0.0, 2.0])
+    assert all(len(ln.get_xdata()) == 3 for ln in _by_gid(fig.axes[0], "held").values())
+
+
+def test_tumbling_figure_switches_to_drift_speed():
+    drifting = _sweep_runs(rates=(2.0,), drifts=(0.0, 0.01, 0.02), families=("enveloping_",))
+    assert tumbling.sweep_column(drifting) == "drift_speed"
+    fig = figures.fig_tumbling(drifting)
+    _labelled(fig)
+    assert fig.axes[0].get_xlabel() == "drift speed (m/s)"
+    (line,) = _by_gid(fig.axes[0], "held").values()  # one family: enveloping
+    assert line.get_xdata().tolist() == [0.0, 0.01, 0.02]
+    np.testing.assert_allclose(line.get_ydata(),
+                               drifting.groupby("drift_speed")["held"].mean().to_numpy())
+    # both varying: the tumble rate; neither: nothing to sweep (make_all skips the figure)
+    both = _sweep_runs(drifts=(0.0, 0.01))
+    assert tumbling.sweep_column(both) == "tumble_rate"
+    assert tumbling.sweep_varies(both) and tumbling.sweep_varies(drifting)
+    static = _sweep_runs(rates=(0.0,))
+    assert not tumbling.sweep_varies(static)
+    assert not tumbling.sweep_varies(both.drop(columns=["tumble_rate", "drift_speed"]))
+    # a rate drawn from a range per round: binned into at most MAX_POINTS points
+    ranged = _sweep_runs(rates=(1.0,), families=("",))
+    ranged = pd.concat([ranged] * 10, ignore_index=True)
+    ranged["tumble_rate"] = np.linspace(0.0, 10.0, len(ranged))
+    (line,) = _by_gid(figures.fig_tumbling(ranged).axes[0], "held").values()
+    assert len(line.get_xdata()) == tumbling.MAX_POINTS
+    assert np.all(np.diff(line.get_xdata()) > 0)
+
+
+def _moving(traj: pd.DataFrame) -> pd.DataFrame:
+    """One plan's trajectory rows with the target drifting in x and its axis turning."""
+    s = traj["step"].to_numpy(dtype=float)
+    angle = 0.05 * s
+    return traj.assign(target_x=traj["target_x"] + 0.004 * s, axis_x=np.sin(angle),
+                       axis_y=np.cos(angle), axis_z=0.0)
+
+
+def _axis_mid(ax, gid: str) -> np.ndarray:
+    (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == gid]
+    return np.stack(line.get_data_3d(), -1).mean(0)
+
+
+def test_animation_draws_the_moving_target_where_it_is(res, runs, tmp_path):
+    robot = Robot()
+    traj = res.trajectories
+    name = runs["variant"].iloc[0]
+    t = traj[(traj["variant"] == name) & (traj["round"] == 0)].sort_values("step")
+    target = res.target(runs.iloc[0])
+    moving = _moving(t)
+    frames = plan_frames(robot, moving, target, title="m", max_frames=4)
+    ax = frames.fig.axes[0]
+    centres = []
+    for k in (0, frames.n - 1):
+        frames.update(k)
+        row = moving[moving["step"] == frames.steps[k]].iloc[0]
+        centres.append(_axis_mid(ax, "anim:target:axis"))
+        np.testing.assert_allclose(centres[-1], row[["target_x", "target_y", "target_z"]]
+                                   .to_numpy(dtype=float), atol=1e-12)
+        assert f"t = {row['time']:.2f} s" in ax.get_title()
+        # one target drawn per frame (the previous one removed)
+        assert len([c for c in ax.collections if str(c.get_gid()).startswith("anim:target:")]) == 2
+    assert np.linalg.norm(centres[1] - centres[0]) > 1e-3
+    # a hovering target (constant pose columns) stays the runs row's
+    still = plan_frames(robot, t, target, max_frames=4)
+    still.update(still.n - 1)
+    np.testing.assert_allclose(_axis_mid(still.fig.axes[0], "anim:target:axis"),
+                               np.asarray(target.centre), atol=1e-12)
+    gif = figures.animate_plan(robot, moving, target, tmp_path / "m.gif", max_frames=3)
+    assert gif.read_bytes()[:6] == b"GIF89a"
+    # fig_motion: the start pose in (a) with the axis per drawn step, the final pose in (c)
+    fig = figures.fig_motion(robot, moving, target, every=5)
+    first, last = moving.iloc[0], moving.iloc[-1]
+    xyz = ["target_x", "target_y", "target_z"]
+    np.testing.assert_allclose(_axis_mid(fig.axes[0], "target:a:axis"),
+                               first[xyz].to_numpy(dtype=float), atol=1e-12)
+    np.testing.assert_allclose(_axis_mid(fig.axes[2], "target:c:axis"),
+                               last[xyz].to_numpy(dtype=float), atol=1e-12)
+    np.testing.assert_allclose(_axis_mid(fig.axes[0], f"target:step{int(last['step'])}:axis"),
+                               last[xyz].to_numpy(dtype=float), atol=1e-12)
+    assert f"t = {last['time']:.2f} s" in fig.axes[2].get_title()
+
+
+def test_make_all_writes_tumbling_only_when_rates_vary(tmp_path):
+    folder = write_results(tmp_path / "res", traj_rounds=())
+    path = folder / results.RUNS
+    meta = results.read_metadata(path)
+    runs = pd.read_parquet(path)
+    assert not figures.sweep_varies(runs)  # the synthetic folder's target hovers
+    runs["tumble_rate"] = 2.0 * (runs["round"] % 3)
+    results.write_table(path, runs, meta)
+    written = {p.name for p in figures.make_all(folder, tmp_path / "figs")}
+    assert written == {n + ".png" for n in STATIC_FIGURES | {"tumbling"}}
+    assert _expected(folder) == written
+
+
 # ------------------------------------------------------------------------------ CLI
 
 
@@ -306,6 +467,9 @@ def test_cli_errors(tmp_path, synthetic):
 def _expected(folder: Path) -> set[str]:
     runs = pd.read_parquet(folder / "runs.parquet")
     names = set(STATIC_FIGURES)
+    if ({"tumble_rate", "drift_speed"} <= set(runs)
+            and (runs["tumble_rate"].nunique() > 1 or runs["drift_speed"].nunique() > 1)):
+        names.add("tumbling")
     traj = folder / "trajectories.parquet"
     if traj.is_file():
         t = pd.read_parquet(traj)

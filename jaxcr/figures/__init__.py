@@ -11,7 +11,13 @@ Figure index (paper numbering), one module per family:
   * ``motion.fig_motion``: Figures 12-15, motion process, joint angles, final configuration.
   * ``table3.fig_table3``: Table 3 as bars with 95 % confidence intervals beside the paper.
   * ``outcomes.fig_outcomes``: where the targets of each variant succeed or fail.
-  * ``animation.animate_plan``: a GIF of one recorded plan (``make_all(animate=True)``).
+  * ``tumbling.fig_tumbling`` (ours): a moving-target sweep, the held rate (95 % Wilson
+    intervals) and the time to encircle (median, interquartile range) against the tumble
+    rate, or the drift speed where only that varies; one line per family (the variant
+    name without its ``rate_<x>``, ``drift_<x>`` parts). ``make_all`` writes it where the
+    rounds hold more than one tumble rate or drift speed.
+  * ``animation.animate_plan``: a GIF of one recorded plan (``make_all(animate=True)``);
+    it and ``fig_motion`` draw a moving target where it is at each step.
 
 Shared drawing helpers (style, saving, backbone, target) are in ``draw``.
 """
@@ -28,13 +34,14 @@ from jaxcr.figures.motion import MAX_MOTION_ROUNDS, fig_motion, motion_stem
 from jaxcr.figures.outcomes import (OUTCOME_COLORS, fig_outcomes, outcome_category,
                                    outcome_classes)
 from jaxcr.figures.table3 import fig_table3
+from jaxcr.figures.tumbling import fig_tumbling, sweep_varies
 from jaxcr.figures.workspace import fig_workspace
 
 __all__ = [
     "VIEW", "backbone_points", "safe_name", "save", "segment_slices", "field_grid",
     "fig_fields", "MAX_MOTION_ROUNDS", "fig_motion", "motion_stem", "OUTCOME_COLORS",
     "fig_outcomes", "outcome_category", "outcome_classes", "fig_table3", "fig_workspace",
-    "animate_plan", "make_all",
+    "animate_plan", "fig_tumbling", "sweep_varies", "make_all",
 ]
 
 
@@ -43,9 +50,11 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
     """Write every figure the folder's data permits; returns the written paths.
 
     ``fig09_fields``, ``fig10_workspace_planar``, ``fig11_workspace_spatial``,
-    ``table3``, ``outcomes`` and, when ``trajectories.parquet`` exists,
-    ``fig_motion_<variant>_r<round>`` for the first ``MAX_MOTION_ROUNDS`` rounds of each
-    variant, and with ``animate`` a GIF of each of them (``<stem>.gif``, ``animate_plan``).
+    ``table3``, ``outcomes``, ``tumbling`` where the rounds hold more than one tumble rate
+    or drift speed (``sweep_varies``; not for folders without those columns), and, when
+    ``trajectories.parquet`` exists, ``fig_motion_<variant>_r<round>`` for the first
+    ``MAX_MOTION_ROUNDS`` rounds of each variant, and with ``animate`` a GIF of each of
+    them (``<stem>.gif``, ``animate_plan``; both draw a moving target where it is).
     Raises ``results.ResultsError`` if the folder cannot be read.
     """
     res = results.load(results_dir)
@@ -70,6 +79,8 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
                     out / "table3", pdf)
     written += save(fig_outcomes(runs, title=f"{name}: outcomes per round"), out / "outcomes",
                     pdf)
+    if sweep_varies(runs):
+        written += save(fig_tumbling(runs, title=name), out / "tumbling", pdf)
     if res.trajectories is not None:
         traj = res.trajectories
         for name, v in res.variants.items():

@@ -23,6 +23,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from jaxcr import kinematics
+from jaxcr.target import Target
 
 DPI = 150
 #: One colour per segment, base to tip (cycled for more segments).
@@ -176,23 +177,63 @@ def expanded_profile(radius: float, length: float, r_cr: float, n_rim: int = 8):
     return rho, a
 
 
-def draw_target_3d(ax, target, r_cr: float) -> np.ndarray:
+def _target_meshes(target, r_cr: float):
+    """``[(x, y, z, colour, alpha)]`` surfaces (expanded, then true) and the axis' ends."""
+    centre, axis, radius, length = target_arrays(target)
+    profiles = (expanded_profile(radius, length, r_cr),
+                ([radius, radius], [-length / 2, length / 2]))
+    meshes = [(*_revolution_mesh(centre, axis, rho, a), colour, alpha)
+              for (rho, a), colour, alpha in zip(profiles, (EXPANDED_GREY, TRUE_GREY),
+                                                 (0.22, 0.45))]
+    ends = np.stack([centre - 0.6 * length * axis, centre + 0.6 * length * axis])
+    return meshes, ends
+
+
+def target_points(target, r_cr: float) -> np.ndarray:
+    """The points ``draw_target_3d`` returns (what its drawing spans), without drawing."""
+    meshes, ends = _target_meshes(target, r_cr)
+    return np.concatenate([np.stack(m[:3], -1).reshape(-1, 3) for m in meshes] + [ends])
+
+
+def draw_target_3d(ax, target, r_cr: float, gid: str | None = None) -> np.ndarray:
     """The expanded target (light grey: every point within r_CR of the solid cylinder,
     end faces and rounded rims included, as the contact model has it), the true solid
     cylinder (dark grey) and the red axis; returns points spanning the drawing (for the
-    axis limits)."""
-    centre, axis, radius, length = target_arrays(target)
-    span = []
-    profiles = (expanded_profile(radius, length, r_cr),
-                ([radius, radius], [-length / 2, length / 2]))
-    for (rho, a), colour, alpha in zip(profiles, (EXPANDED_GREY, TRUE_GREY), (0.22, 0.45)):
-        x, y, z = _revolution_mesh(centre, axis, rho, a)
-        ax.plot_surface(x, y, z, color=colour, alpha=alpha, linewidth=0, shade=False)
-        span.append(np.stack([x, y, z], -1).reshape(-1, 3))
-    ends = np.stack([centre - 0.6 * length * axis, centre + 0.6 * length * axis])
-    ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color=AXIS_RED, lw=1.5)
-    span.append(ends)
-    return np.concatenate(span)
+    axis limits). With ``gid``, the artists carry gids ``<gid>:expanded``,
+    ``<gid>:solid`` (surfaces) and ``<gid>:axis`` (the axis line, centre at its middle)."""
+    meshes, ends = _target_meshes(target, r_cr)
+    for (x, y, z, colour, alpha), part in zip(meshes, ("expanded", "solid")):
+        surf = ax.plot_surface(x, y, z, color=colour, alpha=alpha, linewidth=0, shade=False)
+        if gid is not None:
+            surf.set_gid(f"{gid}:{part}")
+    (line,) = ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color=AXIS_RED, lw=1.5)
+    if gid is not None:
+        line.set_gid(f"{gid}:axis")
+    return np.concatenate([np.stack(m[:3], -1).reshape(-1, 3) for m in meshes] + [ends])
+
+
+#: Trajectory columns of the target's pose at the row's time (centre, unit axis).
+POSE_COLUMNS = ("target_x", "target_y", "target_z", "axis_x", "axis_y", "axis_z")
+
+
+def moving_poses(traj) -> np.ndarray | None:
+    """The target's pose per trajectory row, ``(T, 6)`` (centre m, axis), where the rows
+    have ``POSE_COLUMNS``, all finite, and the pose changes over them; ``None`` otherwise
+    (a hovering target, or rows written before the pose was recorded: draw the static
+    target of the runs row)."""
+    if any(c not in traj for c in POSE_COLUMNS) or len(traj) == 0:
+        return None
+    pose = traj[list(POSE_COLUMNS)].to_numpy(dtype=np.float64)
+    if not np.isfinite(pose).all() or float(np.ptp(pose, axis=0).max()) <= 1e-12:
+        return None
+    return pose
+
+
+def posed(target, pose) -> Target:
+    """``target`` (its radius and length) at one pose row ``(6,)`` of ``moving_poses``."""
+    pose = np.asarray(pose, np.float64)
+    return Target(centre=pose[:3], axis=pose[3:], radius=np.asarray(target.radius),
+                  length=np.asarray(target.length))
 
 
 def set_equal_3d(ax, points: np.ndarray, margin: float = 0.05, zoom: float = 1.0,

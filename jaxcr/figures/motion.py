@@ -32,11 +32,20 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
         step in (a) (default: about 12 frames). options: ``Options`` (for ``n_grasp``:
         ``P_A``, the start of the grasping segments, is marked in (c)).
 
+    Where the rows record a moving target (``draw.moving_poses``: ``target_x..z``,
+    ``axis_x..z`` that change), panel (a) draws it at the start (the first row's pose)
+    and its axis at each drawn step (thin red lines, gids ``target:step<k>:axis``) with
+    the centre's path (dotted, gid ``target:path``), and panel (c) draws it where it is
+    at the final step; otherwise both draw ``target`` (the runs row's, at t = 0). All in
+    the servicer's base frame; with a ``time`` column the final step's time is in (c)'s
+    title.
+
     3-D panels have equal scale on their axes, the fixed camera ``VIEW``, and are framed
     on what they draw (panel a: the drawn frames and the target; c: the final
     configuration and the target). Backbone Line3D
     objects carry gids ``backbone:c0:seg<j>``, ``backbone:step<k>:seg<j>`` (panel a) and
-    ``backbone:final:seg<j>`` (panel c).
+    ``backbone:final:seg<j>`` (panel c); the target's artists ``target:a:...`` and
+    ``target:c:...`` (``draw.draw_target_3d``).
     """
     options = Options() if options is None else options
     traj = traj.sort_values("step", kind="stable")
@@ -46,8 +55,12 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     every = max(1, math.ceil((n_t - 1) / 12)) if every is None else max(1, int(every))
     frames = sorted(set(range(0, n_t, every)) | {n_t - 1})
     bb = draw.backbone_points(robot, qs)  # (T, M, 3)
-    centre, axis, radius, _ = draw.target_arrays(target)
+    poses = draw.moving_poses(traj)
+    start, final = ((target, target) if poses is None else
+                    (draw.posed(target, poses[0]), draw.posed(target, poses[-1])))
+    centre, axis, radius, length = draw.target_arrays(start)
     r_cr = float(robot.r_cr)
+    end_time = float(traj["time"].iloc[-1]) if "time" in traj else float("nan")
     status = str(traj["status"].iloc[-1]) if "status" in traj else "?"
     gap = float(traj["gap"].iloc[-1]) if "gap" in traj else float("nan")
 
@@ -57,10 +70,20 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     ax_b = fig.add_subplot(gs[1])
     ax_c = fig.add_subplot(gs[2], projection="3d")
 
-    target_span = [draw.draw_target_3d(ax, target, r_cr) for ax in (ax_a, ax_c)][0]
+    span_a = draw.draw_target_3d(ax_a, start, r_cr, gid="target:a")
+    span_c = draw.draw_target_3d(ax_c, final, r_cr, gid="target:c")
+    if poses is not None:  # the moving target's axis at each drawn step, its centre's path
+        for k in frames[1:]:
+            c, n = poses[k, :3], poses[k, 3:] / max(np.linalg.norm(poses[k, 3:]), 1e-300)
+            ends = np.stack([c - 0.6 * length * n, c + 0.6 * length * n])
+            (ln,) = ax_a.plot(*ends.T, color=draw.AXIS_RED, lw=0.8, alpha=0.45)
+            ln.set_gid(f"target:step{int(steps[k])}:axis")
+            span_a = np.concatenate([span_a, ends])
+        (ln,) = ax_a.plot(*poses[:, :3].T, color=draw.AXIS_RED, ls=":", lw=1.0)
+        ln.set_gid("target:path")
     # each 3-D panel is framed on what it draws: the robot's drawn frames and the target
-    limits_a = np.concatenate([bb[frames].reshape(-1, 3), target_span])
-    limits_c = np.concatenate([bb[-1], target_span])
+    limits_a = np.concatenate([bb[frames].reshape(-1, 3), span_a])
+    limits_c = np.concatenate([bb[-1], span_c])
 
     draw.draw_robot_3d(ax_a, robot, bb[0], "backbone:c0", lw=3.0, ls="--")
     for k in frames[1:]:
@@ -68,7 +91,9 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
         draw.draw_robot_3d(ax_a, robot, bb[k], f"backbone:step{int(steps[k])}",
                        lw=1.6 if last else 0.9, alpha=1.0 if last else 0.45)
     draw.set_equal_3d(ax_a, limits_a, zoom=MOTION_ZOOM)
-    ax_a.set_title(f"(a) motion process (every {every} steps; C0 thick dashed)", fontsize=10)
+    moving = "" if poses is None else ";\ntarget at the start, its axis at each drawn step"
+    ax_a.set_title(f"(a) motion process (every {every} steps; C0 thick dashed{moving})",
+                   fontsize=10)
 
     q_max = float(robot.q_max)
     for j in range(robot.n_segments):
@@ -98,10 +123,13 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     ax_c.legend(loc="upper left", fontsize=7)
     draw.set_equal_3d(ax_c, limits_c, zoom=MOTION_ZOOM)
     gap_txt = "" if math.isnan(gap) else f", $\\|P_AP_E\\|$ = {gap:.3f} m"
-    ax_c.set_title(f"(c) final configuration: {status}, step {int(steps[-1])}{gap_txt}",
-                   fontsize=10)
+    when = "" if math.isnan(end_time) else f", t = {end_time:.2f} s"
+    where = "" if poses is None else "\n(the target where it is then)"
+    ax_c.set_title(f"(c) final configuration: {status}, step {int(steps[-1])}{when}"
+                   f"{gap_txt}{where}", fontsize=10)
     head = f"{title}: " if title else ""
-    fig.suptitle(f"{head}target $O_{{tar}}$ = {draw.fmt_vec(centre, '.3f')} m, axis "
+    at = "" if poses is None else " at t = 0"
+    fig.suptitle(f"{head}target{at} $O_{{tar}}$ = {draw.fmt_vec(centre, '.3f')} m, axis "
                  f"{draw.fmt_vec(axis)}, $r_{{tar}}$ = {radius:.3f} m", fontsize=11)
     return fig
 
