@@ -1,21 +1,50 @@
 """Dense, independent check of the planner's "collision-free" claim.
 
 Claim checked: *no plan reported collision-free penetrates the target by more than
-1 mm* (``--tolerance``) when its whole path is checked densely.
+1 mm* (``--tolerance``) when its whole path is checked densely -- against the target
+where it is at each sampled instant when the target moves (drift, tumble: config ``world``).
 
 What is checked, for every checked plan (the first ``--rounds`` rounds of every
 variant of a result folder):
 
 * the path: every configuration ``q_0 .. q_steps`` of the plan (as trajectories.parquet
-  records them: the start, each eq. (35) update, the final configuration)
-  and, between consecutive ones, ``K >= 10`` sub-steps of the joint-space straight line
-  ``q_k + s (q_{k+1} - q_k)``, ``s = i / K``, ``i = 0 .. K``;
+  records them: the start, each eq. (35) update -- those of the hold after the stop
+  test (``world.hold``, ``Options.hold_steps``) included, as runs.parquet's ``steps``
+  counts them -- the final configuration) and, between consecutive ones, ``K >= 10``
+  sub-steps of the joint-space straight line ``q_k + s (q_{k+1} - q_k)``, ``s = i / K``,
+  ``i = 0 .. K``;
 * at each such configuration, the backbone polyline (base, 3 joint centres and the end
   of each segment) sampled every ``<= 2 mm`` (``--spacing``) along every straight link,
   both ends included; each link is a tube of radius ``r_CR``;
 * a point ``p``'s penetration ``max(0, r_CR - sdf(p))``, ``sdf`` the signed distance to
   the *solid* finite cylinder (centre ``O_tar``, unit axis, radius ``r_tar``, length
-  ``L``; negative inside); a plan's dense penetration is the max over all of the above.
+  ``L``; negative inside) posed where the target is at that configuration's time; a
+  plan's dense penetration is the max over all of the above.
+
+**The target's pose.** Planning step ``k`` is at ``t_k = k T`` (``T``:
+``world.period``), and the move from ``q_k`` to ``q_{k+1}`` takes the period from
+``t_k`` to ``t_{k+1}``: sub-step ``s`` is at ``t_k + s T``. A hovering target (every
+recorded pose equal to the first; every static run) is runs.parquet's target at t = 0
+(``target_x/y/z``, ``axis_angle`` -> axis ``Rz(a) e_y = (-sin a, cos a, 0)``,
+``r_tar``; ``target_length`` if that column exists, else the config's
+``scenario.target_length``), exactly as before the target could move (the same numbers,
+bit for bit). A moving target is posed from the re-planned trajectory's per-step pose
+(trajectories.parquet's ``target_x/y/z`` and ``axis_x/y/z`` at ``time = t_k``; its first
+pose must be runs.parquet's target): at sub-step ``s`` of move ``k`` its centre is
+``c_k + s (c_{k+1} - c_k)`` (exact: the drift is a constant velocity) and its axis the
+spherical linear interpolation ``slerp(a_k, a_{k+1}, s)`` (``interpolate_poses``). The
+cylinder is axisymmetric, so its spin about its own axis does not matter; the slerp is
+exact for a flat spin (nutation 90 deg: the axis turns on a great circle at a constant
+rate). For a nutating spin the axis runs on a cone of half-angle ``theta`` about the
+angular momentum, and the great-circle arc between two poses one period apart (a
+precession ``dphi = w_p T``) misses it by at most ``theta - atan(tan(theta) cos(dphi /
+2)) ~ sin(2 theta) dphi^2 / 16`` rad (mid-period; ``slerp_error``), O(dphi^2) per
+period: for 10 deg/s at T = 0.1 s (``dphi`` = 1 deg = 0.01745 rad) at most
+``dphi^2 / 16 = 1.9e-5`` rad (theta = 45 deg), i.e. 4.8e-6 m at the 0.25 m tip of a
+0.5 m target (5.3e-6 m at its rim, ``sqrt(r^2 + (L/2)^2) = 0.277`` m for r = 0.12 m);
+printed per variant as the "target interpolation error" (a bound, from the run's
+``tumble_rate``, ``world.period`` and ``world.nutation``). An axis turning more than 90
+deg per period is refused (the recorded poses no longer fix the arc).
 
 "Reported collision-free" is each of the runs.parquet flags that exist:
 ``collision_free`` and ``swept_clearance >= 0``; a plan claimed by either is held to
@@ -24,20 +53,25 @@ the claim. "Reported colliding" (for the conservatism count) is ``collided`` or
 penetration is exactly 0. Also printed: the closest dense approach (smallest
 ``sdf - r_CR``) of the collision-free plans, and how many plans come densely closer
 than their ``swept_clearance`` (which the planner certifies as a lower bound on the
-clearance along the whole path; informational, not part of the exit status).
+clearance along the whole path, the target's own motion over each period included;
+informational, not part of the exit status).
 
 Independence: the physics here -- forward kinematics of the Hooke-joint chain (each
 segment ``Tz(h0) R Tz(h1) R Tz(h2) R Tz(h3)``, ``R = Rx(qx) Ry(qy)`` post-multiplied,
-base frame = identity, robot along +z at q = 0), the backbone sampling and the
-solid-cylinder signed distance -- is plain numpy written from the model's description
-and uses none of ``jaxcr.kinematics``, ``jaxcr.contact``, ``jaxcr.target`` or
-``jaxcr.metrics``. The target's geometry is read from runs.parquet's columns
-(``target_x/y/z``, ``axis_angle`` -> axis ``Rz(a) e_y = (-sin a, cos a, 0)``, ``r_tar``;
-``target_length`` if that column exists, else the config's ``scenario.target_length``)
-and the robot's numbers (link lengths, segment count, ``r_CR``) from the run's
-metadata. jaxcr is used only to *re-plan* the paths (plans are deterministic): the
-rounds are re-planned with the run's own variants (robot, options, params, C0 rebuilt
-from the metadata by ``jaxcr.results.load``) through ``jaxcr.runner.record_trajectories``
+base frame = identity, robot along +z at q = 0), the backbone sampling, the
+interpolation of the target's pose and the solid-cylinder signed distance -- is plain
+numpy written from the model's description and uses none of ``jaxcr.kinematics``,
+``jaxcr.contact``, ``jaxcr.target``, ``jaxcr.metrics`` or ``jaxcr.motion``. The target's
+geometry is read from runs.parquet's columns and the robot's numbers (link lengths,
+segment count, ``r_CR``) from the run's metadata. A moving target's poses at the step
+times are *not* independent: they are jaxcr's, as the re-planned trajectory records
+them (``planner.Observation.target``, from ``jaxcr.motion.pose``, the closed-form
+torque-free motion, itself checked against a numerical integration of Euler's
+equations in tests/test_motion.py); only what happens between them is this script's.
+jaxcr is used only to *re-plan* the paths (plans are deterministic): the
+rounds are re-planned with the run's own variants (robot, options, params, C0, world
+rebuilt from the metadata by ``jaxcr.results.load``) through
+``jaxcr.runner.record_trajectories``
 (what ``trajectories.rounds`` of a config records, batched by
 ``config.MAX_TRAJECTORY_ROUNDS``), under the run's XLA flags (CPU device count, no FMA)
 and with the slots per device each round had in the run (``replan``: a plan's last bits
@@ -50,7 +84,7 @@ Run:  python experiments/dense_check.py RESULTS_DIR [--rounds 200] [--substeps 1
           [--spacing 0.002] [--tolerance 0.001] [--q-tol 0]
 Prints one line per variant; exit status 1 if a reported collision-free plan
 penetrates by more than the tolerance, 3 if a path does not reproduce the run (2: bad
-arguments or an unreadable result folder).
+arguments, an unreadable result folder, or a target that turns too fast to interpolate).
 """
 
 from __future__ import annotations
@@ -144,11 +178,17 @@ def link_samples(link_lengths, n_segments: int, spacing: float):
 def solid_cylinder_sdf(p: np.ndarray, centre, axis, radius: float, length: float) -> np.ndarray:
     """``(...,)`` signed distance from ``p (..., 3)`` to the solid finite cylinder
     (negative inside): with ``a`` the axial and ``rho`` the radial coordinate,
-    ``w = (rho - radius, |a| - length / 2)``, ``sdf = |max(w, 0)| + min(max(w), 0)``."""
+    ``w = (rho - radius, |a| - length / 2)``, ``sdf = |max(w, 0)| + min(max(w), 0)``.
+    ``centre`` and ``axis`` are ``(3,)`` (one pose) or ``(..., 3)`` broadcasting against
+    ``p`` (a pose per point: the moving target)."""
     axis = np.asarray(axis, np.float64)
-    axis = axis / np.linalg.norm(axis)
     d = np.asarray(p, np.float64) - np.asarray(centre, np.float64)
-    a = d @ axis
+    if axis.ndim == 1:  # one target pose (the static check, unchanged)
+        axis = axis / np.linalg.norm(axis)
+        a = d @ axis
+    else:  # a pose per point, broadcasting against p: (..., 3)
+        axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        a = np.sum(d * axis, axis=-1)
     rho = np.linalg.norm(d - a[..., None] * axis, axis=-1)
     w_r, w_a = rho - radius, np.abs(a) - length / 2
     outside = np.hypot(np.maximum(w_r, 0.0), np.maximum(w_a, 0.0))
@@ -180,21 +220,93 @@ def interpolate(path: np.ndarray, substeps: int) -> np.ndarray:
     return np.concatenate([moves.reshape(-1, path.shape[1]), path[-1:]])
 
 
+def slerp(a: np.ndarray, b: np.ndarray, s) -> np.ndarray:
+    """``(..., 3)`` the spherical linear interpolation from unit ``a`` to unit ``b``
+    (``(..., 3)``, broadcasting) at fraction ``s`` (``(...)``): the point at angle
+    ``s omega`` from ``a`` on the shorter great-circle arc to ``b``,
+    ``(sin((1 - s) omega) a + sin(s omega) b) / sin(omega)``, ``omega = angle(a, b)``
+    (``atan2(|a x b|, a . b)``); ``(1 - s) a + s b`` where ``omega < 1e-9`` (equal
+    axes). ``ValueError`` for (nearly) opposite axes, where the arc is not defined."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    s = np.asarray(s, np.float64)[..., None]
+    omega = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+    if np.any(omega > math.pi - 1e-6):
+        raise ValueError("slerp: opposite axes, the arc between them is not defined")
+    omega = omega[..., None]
+    tiny = omega < 1e-9
+    sin_omega = np.where(tiny, 1.0, np.sin(omega))
+    wa = np.where(tiny, 1.0 - s, np.sin((1.0 - s) * omega) / sin_omega)
+    wb = np.where(tiny, s, np.sin(s * omega) / sin_omega)
+    return wa * a + wb * b
+
+
+def interpolate_poses(centres: np.ndarray, axes: np.ndarray, substeps: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``((T - 1) K + 1, 3)`` twice: the target's pose at every configuration of
+    ``interpolate(path, K)`` from its ``(T, 3)`` recorded centres and unit axes (one per
+    recorded configuration): sub-step ``s = i / K`` of move ``k`` at the same fraction
+    of the period, the centre ``c_k + s (c_{k+1} - c_k)`` (exact for a constant drift),
+    the axis ``slerp(a_k, a_{k+1}, s)`` (exact for a flat spin; ``slerp_error``)."""
+    centres = np.asarray(centres, np.float64)
+    axes = np.asarray(axes, np.float64)
+    axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+    if len(centres) == 1:
+        return centres, axes
+    s = np.arange(substeps) / substeps
+    c = centres[:-1, None, :] + s[None, :, None] * (centres[1:] - centres[:-1])[:, None, :]
+    a = slerp(axes[:-1, None, :], axes[1:, None, :], s[None, :])
+    return (np.concatenate([c.reshape(-1, 3), centres[-1:]]),
+            np.concatenate([a.reshape(-1, 3), axes[-1:]]))
+
+
+def slerp_error(nutation: float, turn: float, n: int = 201) -> float:
+    """The largest angle (rad) between the slerp of two axes one period apart and the
+    true axis in between, for an axis that precesses by ``turn`` (rad, ``< pi``) per
+    period on the cone of half-angle ``nutation`` (rad) about a fixed direction: in a
+    frame with that direction as ``z``, ``a(phi) = (sin th cos phi, sin th sin phi,
+    cos th)``, the max over ``n`` fractions ``s`` of ``|slerp(a(0), a(turn), s) -
+    a(s turn)|`` (a chord, <= the angle). 0 for a flat spin (``th = pi / 2``, a great
+    circle) or no turn; about ``sin(2 th) turn^2 / 16`` for a small turn (at ``s =
+    1/2``: ``th - atan(tan(th) cos(turn / 2))``)."""
+    if turn == 0.0:
+        return 0.0
+    st, ct = math.sin(nutation), math.cos(nutation)
+    cone = lambda phi: np.stack([st * np.cos(phi), st * np.sin(phi),  # noqa: E731
+                                 np.full(np.shape(phi), ct)], axis=-1)
+    s = np.linspace(0.0, 1.0, n)
+    a0, a1 = cone(np.zeros(())), cone(np.full((), turn))
+    return float(np.max(np.linalg.norm(slerp(a0, a1, s) - cone(s * turn), axis=-1)))
+
+
 def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: float,
                     length: float, substeps: int = 10, spacing: float = 0.002,
                     chunk: int = 2048) -> tuple[float, int]:
     """The smallest tube-surface-to-solid-cylinder clearance (m; ``min sdf - r_CR`` over
     every sample point of the dense path, < 0: penetration) and the index of the
     recorded move where it happens (``k``: between ``q_k`` and ``q_{k+1}``; the last
-    configuration gives ``T - 1``)."""
+    configuration gives ``T - 1``).
+
+    ``centre``, ``axis``: ``(3,)`` a target that stands still, or ``(T, 3)`` (``T =
+    len(path)``) its pose at each recorded configuration, interpolated between them
+    like the path (``interpolate_poses``): the moving target."""
     qs = interpolate(path, substeps)
+    moving = np.ndim(centre) == 2 or np.ndim(axis) == 2
+    if moving:
+        n = len(np.asarray(path))
+        centre = np.broadcast_to(np.asarray(centre, np.float64), (n, 3))
+        axis = np.broadcast_to(np.asarray(axis, np.float64), (n, 3))
+        centres, axes = interpolate_poses(centre, axis, substeps)
     first, frac = link_samples(geom.link_lengths, geom.n_segments, spacing)
     best, where = math.inf, 0
     for a in range(0, len(qs), chunk):
         v = backbone(qs[a:a + chunk], geom.link_lengths, geom.n_segments)  # (M, V, 3)
         p0, p1 = v[:, first, :], v[:, first + 1, :]
         pts = p0 + frac[None, :, None] * (p1 - p0)
-        per = solid_cylinder_sdf(pts, centre, axis, radius, length).min(axis=1) - geom.r_cr
+        if moving:  # every configuration against the target where it is then
+            c, ax = centres[a:a + chunk, None, :], axes[a:a + chunk, None, :]
+        else:
+            c, ax = centre, axis
+        per = solid_cylinder_sdf(pts, c, ax, radius, length).min(axis=1) - geom.r_cr
         i = int(np.argmin(per))
         if per[i] < best:
             best, where = float(per[i]), (a + i) // substeps
@@ -302,13 +414,64 @@ def _target_length(row, default: float) -> float:
     return float(v) if v is not None and np.isfinite(v) else float(default)
 
 
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle (rad) between two axes."""
+    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))
+
+
+#: trajectories.parquet's per-step target pose: centre (m), unit axis.
+POSE_COLUMNS = ("target_x", "target_y", "target_z", "axis_x", "axis_y", "axis_z")
+#: The largest turn of the target's axis per period (rad) the interpolation accepts.
+MAX_TURN = math.pi / 2
+
+
+def target_poses(row, recorded: np.ndarray | None, period: float, nutation_deg: float,
+                 length: float) -> tuple[np.ndarray, np.ndarray, bool, float]:
+    """``(centre, axis, moving, pose error)`` of one plan's target for ``dense_clearance``.
+
+    ``row``: the plan's runs.parquet row (the target at t = 0); ``recorded``: ``(T, 6)``
+    the re-planned trajectory's ``POSE_COLUMNS`` (``None``: not recorded). When every
+    recorded pose equals the first (a hovering target) or none is recorded, the target
+    is runs.parquet's, ``(3,)`` each, exactly as for a static run; else the ``(T, 3)``
+    recorded centres and axes (``moving``). The first recorded pose must be
+    runs.parquet's to 1e-6 (``RuntimeError``). ``pose error``: a bound (m) on how far
+    the interpolated target's surface may lie from the true one, ``slerp_error`` of the
+    axis' turn per period (``tumble_rate`` (deg/s) times ``period`` (s); ``ValueError``
+    beyond ``MAX_TURN``) times the cylinder's reach ``sqrt(r^2 + (L / 2)^2)``; 0 when
+    static."""
+    centre = np.array([row["target_x"], row["target_y"], row["target_z"]], np.float64)
+    axis = axis_from_angle(float(row["axis_angle"]))
+    if recorded is None:
+        return centre, axis, False, 0.0
+    centres, axes = recorded[:, :3], recorded[:, 3:]
+    d0 = max(float(np.max(np.abs(centres[0] - centre))),
+             float(np.max(np.abs(axes[0] / np.linalg.norm(axes[0]) - axis))))
+    if not d0 <= 1e-6:
+        raise RuntimeError(f"variant {row['variant']!r} round {int(row['round'])}: the "
+                           f"re-planned trajectory's target at t = 0 differs from "
+                           f"runs.parquet's by {d0:.3g}")
+    if not np.any(recorded != recorded[:1]):  # hovering: the static check, unchanged
+        return centre, axis, False, 0.0
+    rate = float(row["tumble_rate"]) if "tumble_rate" in row else 0.0
+    turn = math.radians(abs(rate)) * float(period) if np.isfinite(rate) else math.inf
+    if not turn <= MAX_TURN:
+        raise ValueError(f"variant {row['variant']!r} round {int(row['round'])}: the target's "
+                         f"axis turns {math.degrees(turn):.4g} deg per period, more than "
+                         f"{math.degrees(MAX_TURN):g} deg: too far to interpolate between "
+                         f"the recorded poses")
+    reach = math.hypot(float(row["r_tar"]), length / 2)
+    return centres, axes, True, slerp_error(math.radians(nutation_deg), turn) * reach
+
+
 def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: float = 0.002,
           tolerance: float = 0.001, out=None, q_tol: float = 0.0
           ) -> tuple[pd.DataFrame, int]:
     """Dense-check the first ``n_rounds`` rounds of every variant of a result folder.
 
     Every checked round is re-planned (``replan``), recorded or not: a recording made
-    with other slots than the run's may differ from runs.parquet in the last bits.
+    with other slots than the run's may differ from runs.parquet in the last bits. The
+    target is posed per ``target_poses``: runs.parquet's when it hovers, the re-planned
+    trajectory's poses interpolated over each period when it moves.
 
     Returns ``(per-plan frame, exit status)``; prints one line per variant on ``out``.
     Raises ``RuntimeError`` if a plan's path does not end in runs.parquet's final
@@ -334,8 +497,19 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
     sel = runs[runs["round"].isin(rounds)]
 
     traj = replan(res, rounds)
-    paths = {(str(v), int(r)): g.sort_values("step")[qcols].to_numpy(np.float64)
-             for (v, r), g in traj.groupby(["variant", "round"], sort=False)}
+    has_poses = all(c in traj.columns for c in POSE_COLUMNS)
+    paths, poses = {}, {}
+    for (v, r), g in traj.groupby(["variant", "round"], sort=False):
+        g = g.sort_values("step")
+        paths[(str(v), int(r))] = g[qcols].to_numpy(np.float64)
+        if has_poses:
+            poses[(str(v), int(r))] = g[list(POSE_COLUMNS)].to_numpy(np.float64)
+            if "time" in g.columns and len(g) > 1:  # the records are one period apart
+                dt = np.diff(g["time"].to_numpy(np.float64))
+                period = float(res.variants[str(v)].world.period)
+                if not np.allclose(dt, period, rtol=1e-9, atol=0):
+                    raise RuntimeError(f"variant {v!r} round {int(r)}: recorded times are "
+                                       f"not {period:g} s apart")
 
     default_len = float(res.config.scenario.target_length)
     rows = []
@@ -354,14 +528,18 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
         if len(path) != int(row["steps"]) + 1:
             raise RuntimeError(f"variant {key[0]!r} round {key[1]}: {len(path)} recorded "
                                f"configurations, runs.parquet says {int(row['steps'])} steps")
-        centre = np.array([row["target_x"], row["target_y"], row["target_z"]], np.float64)
-        axis = axis_from_angle(float(row["axis_angle"]))
-        clr, where = dense_clearance(path, geom, centre, axis, float(row["r_tar"]),
-                                     _target_length(row, default_len), substeps, spacing)
+        length = _target_length(row, default_len)
+        centre, axis, moving, pose_err = target_poses(
+            row, poses.get(key), res.variants[key[0]].world.period,
+            res.variants[key[0]].world.nutation, length)
+        clr, where = dense_clearance(path, geom, centre, axis, float(row["r_tar"]), length,
+                                     substeps, spacing)
         pen = max(0.0, -clr)
         flag = lambda col, test=bool: bool(test(row[col])) if col in row else None  # noqa: E731
         rows.append({"variant": key[0], "round": key[1], "steps": int(row["steps"]),
                      "penetration": pen, "clearance": clr, "worst_step": where,
+                     "moving": moving, "pose_error": pose_err,
+                     "axis_turn": (_angle(axis[0], axis[-1]) if moving else 0.0),
                      "swept_clearance": (float(row["swept_clearance"])
                                          if "swept_clearance" in row else math.nan),
                      "collision_free": flag("collision_free"),
@@ -392,6 +570,9 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
         if d.empty:
             continue
         parts = [f"{name}: checked {len(d)}"]
+        if d["moving"].any():
+            parts.append(f"against a moving target {int(d['moving'].sum())} (target "
+                         f"interpolation error <= {d['pose_error'].max() * 1e3:.2g} mm)")
         for c in flags:
             label = "collision_free" if c == "collision_free" else "swept_clearance>=0"
             m = d[c].astype(bool).to_numpy()

@@ -1,5 +1,6 @@
-"""experiments/dense_check.py: its own numpy kinematics and distance, and an end-to-end
-dense check of enveloping plans on the Table 3 scenario."""
+"""experiments/dense_check.py: its own numpy kinematics and distance, its interpolation of
+a moving target's pose (against ``jaxcr.motion``), and end-to-end dense checks of
+enveloping plans on the Table 3 scenario and around a tumbling target."""
 
 import importlib.util
 import math
@@ -124,4 +125,159 @@ def test_enveloping_plans_reported_clear_are_densely_clear(tmp_path, capsys):
     assert status == int(bool((df[df["claimed"]]["penetration"] > 1e-3).any()))
     assert status == 0, text
     if df["swept_clearance"].notna().all():  # the planner's bound on the path's clearance
+        assert (df["clearance"] >= df["swept_clearance"] - 1e-6).all(), df
+
+
+# ------------------------------------------------------------------ the moving target
+
+
+def _spin(nutation_deg, rate_deg, velocity=(0.0, 0.0, 0.0)):
+    """A target and its ``Motion``: axis ``a0``, momentum axis at ``nutation_deg`` from
+    it, precessing at ``rate_deg`` deg/s, drifting at ``velocity``."""
+    from jaxcr.motion import Motion
+    from jaxcr.target import Target
+
+    a0 = np.array([-0.6, 0.8, 0.0])
+    e1 = np.array([0.0, 0.0, 1.0])  # normal to a0
+    nu = math.radians(nutation_deg)
+    n = math.cos(nu) * a0 + math.sin(nu) * e1
+    target = Target(centre=np.array([0.3, -0.1, 0.35]), axis=a0, radius=np.array(0.12),
+                    length=np.array(0.5))
+    return target, Motion.make(velocity=velocity, momentum_axis=n,
+                               tumble_rate=math.radians(rate_deg), dtype=np.float64)
+
+
+def _poses(target, motion, times):
+    import jax
+
+    from jaxcr import motion as mo
+
+    t = np.asarray(times, np.float64)
+    centres = jax.vmap(lambda s: mo.centre(target, motion, s))(t)
+    axes = jax.vmap(lambda s: mo.axis(target, motion, s))(t)
+    return np.asarray(centres, np.float64), np.asarray(axes, np.float64)
+
+
+@pytest.mark.parametrize("rate, period", [(10.0, 0.1), (90.0, 0.5), (5.0, 1.0)])
+def test_interpolated_pose_is_the_flat_spin_and_drift(rate, period):
+    """Flat spin (nutation 90 deg) plus drift: the slerp of the axes and the linear
+    interpolation of the centres recorded at the step times are ``jaxcr.motion``'s pose
+    at every sub-step, to 1e-12."""
+    target, motion = _spin(90.0, rate, velocity=(0.01, -0.02, 0.005))
+    n_steps, k = 12, 10
+    centres, axes = _poses(target, motion, period * np.arange(n_steps + 1))
+    c, a = dc.interpolate_poses(centres, axes, k)
+    assert c.shape == a.shape == (n_steps * k + 1, 3)
+    want_c, want_a = _poses(target, motion, period * np.arange(n_steps * k + 1) / k)
+    np.testing.assert_allclose(c, want_c, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a, want_a, rtol=0, atol=1e-12)
+    # an arbitrary fraction of one period
+    s = 0.3719
+    got = dc.slerp(axes[4], axes[5], s)
+    np.testing.assert_allclose(got, _poses(target, motion, [(4 + s) * period])[1][0],
+                               rtol=0, atol=1e-12)
+    assert dc.slerp_error(math.pi / 2, math.radians(rate * period)) < 1e-12
+    # equal axes (no tumble): the axis itself
+    np.testing.assert_allclose(dc.slerp(axes[0], axes[0], np.linspace(0, 1, 5)),
+                               np.tile(axes[0], (5, 1)), rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="opposite"):
+        dc.slerp(axes[0], -axes[0], 0.5)
+
+
+def test_nutating_spin_interpolation_error_is_the_documented_one():
+    """Nutation 45 deg at 10 deg/s, T = 0.1 s: the slerp misses ``jaxcr.motion``'s cone
+    by at most ``dphi^2 / 16`` = 1.9e-5 rad mid-period (``slerp_error``; the docstring's
+    4.8e-6 m at the 0.25 m tip)."""
+    target, motion = _spin(45.0, 10.0)
+    period, n_steps, k = 0.1, 6, 10
+    _, axes = _poses(target, motion, period * np.arange(n_steps + 1))
+    _, a = dc.interpolate_poses(axes, axes, k)
+    _, want = _poses(target, motion, period * np.arange(n_steps * k + 1) / k)
+    err = np.linalg.norm(a - want, axis=-1)
+    dphi = math.radians(1.0)
+    bound = dc.slerp_error(math.radians(45.0), dphi)
+    assert abs(bound - dphi ** 2 / 16) < 1e-3 * bound  # sin(2 theta) = 1
+    assert abs(bound - 1.904e-5) < 1e-8 and abs(bound * 0.25 - 4.76e-6) < 1e-8
+    assert err.max() <= bound * (1 + 1e-9) and err.max() > 0.99 * bound
+    assert np.all(err[::k] < 1e-15)  # the recorded poses themselves
+
+
+def test_target_poses_static_is_runs_parquet_target():
+    """A hovering target's recorded poses (all equal) give runs.parquet's target, the
+    very arrays the static check always used; moving ones give the recorded poses; a
+    first pose that is not runs.parquet's, or a too-fast turn, is refused."""
+    import pandas as pd
+
+    angle = 0.7
+    row = pd.Series({"variant": "v", "round": 3, "target_x": 0.3, "target_y": -0.1,
+                     "target_z": 0.35, "axis_angle": angle, "r_tar": 0.12,
+                     "tumble_rate": 0.0})
+    centre = np.array([0.3, -0.1, 0.35])
+    axis = dc.axis_from_angle(angle)
+    still = np.tile(np.concatenate([centre, axis]), (5, 1))
+    for rec in (None, still):
+        c, a, moving, err = dc.target_poses(row, rec, 0.1, 90.0, 0.5)
+        assert not moving and err == 0.0 and c.shape == a.shape == (3,)
+        assert np.array_equal(c, centre) and np.array_equal(a, axis)
+    turned = still.copy()
+    turned[1:, 3:] = dc.axis_from_angle(angle + 0.01)
+    row = row.copy()
+    row["tumble_rate"] = 5.0
+    c, a, moving, err = dc.target_poses(row, turned, 0.1, 45.0, 0.5)
+    assert moving and np.array_equal(a, turned[:, 3:]) and c.shape == (5, 3)
+    assert 0 < err < 1e-5
+    bad = turned.copy()
+    bad[:, 0] += 1e-3
+    with pytest.raises(RuntimeError, match="t = 0"):
+        dc.target_poses(row, bad, 0.1, 45.0, 0.5)
+    row["tumble_rate"] = 180.0
+    with pytest.raises(ValueError, match="per period"):
+        dc.target_poses(row, turned, 1.0, 45.0, 0.5)
+
+
+@pytest.mark.slow
+def test_moving_target_plans_reported_clear_are_densely_clear(tmp_path, capsys):
+    """3 rounds of a box scenario with the enveloping preset around a target that
+    tumbles at 5 deg/s (flat spin), holding it 1 s after the stop test: re-planned by
+    the script and checked against the target posed where it is at every sub-step."""
+    from jaxcr import config as cfg
+    from jaxcr import runner, runtime
+
+    n = 3
+    path = tmp_path / "moving.yaml"
+    path.write_text(f"""\
+name: dense_moving
+rounds: {n}
+chunk_size: {n}
+precision: float64
+preset: enveloping
+scenario: {{kind: box, invalid_starts: resample}}
+variants: [{{name: with_posture, params: {{k_atto: 2.0}}}}]
+world: {{tumble_rate: 5.0, hold: 1.0}}
+engine: {{cpu_fma: false}}
+""")
+    conf = cfg.parse(path)
+    resolved = cfg.resolve(conf)
+    assert resolved.variants[0].options.hold_steps == 10
+    with runtime.scope(conf.precision):
+        runs = runner.run(resolved, tmp_path / "run", progress=False)
+    assert np.allclose(runs["tumble_rate"], 5.0)
+    df, status = dc.check(tmp_path / "run", n_rounds=n)
+    text = capsys.readouterr().out
+    assert len(df) == n and "with_posture: checked 3" in text, text
+    assert "against a moving target 3" in text, text
+    assert df["moving"].all() and (df["pose_error"] < 1e-9).all(), df  # flat spin
+    # the target really turned: the angle between its first and last recorded axes is
+    # the flat spin's 5 deg/s times the plan's duration (its steps, the hold's included)
+    total = np.radians(5.0) * 0.1 * df["steps"].to_numpy()
+    want = np.arctan2(np.abs(np.sin(total)), np.cos(total))  # the angle, wrapped to [0, pi]
+    np.testing.assert_allclose(df["axis_turn"], want, rtol=0, atol=1e-9)
+    assert (df["axis_turn"] > 0).all(), df
+    # a held plan stopped hold_steps = 10 updates after its stop test first held
+    held = runs[runs["held"].astype(bool)]
+    assert (held["steps"] == np.round(held["time_to_encircle"] / 0.1) + 10).all(), held
+    claimed = df[df["claimed"]]
+    assert len(claimed) > 0 and (claimed["penetration"] <= 1e-3).all(), claimed
+    assert status == 0, text
+    if df["swept_clearance"].notna().all():  # the bound covers the target's motion
         assert (df["clearance"] >= df["swept_clearance"] - 1e-6).all(), df
