@@ -72,3 +72,27 @@ def test_ceiling_script_reads_encircled_and_compares_with_the_ceiling():
     assert "encircled though C0 overlaps the target: 0" in text
     assert "verify as certificates: 2/2; encircled where the search found no certificate: 1" \
         in text
+
+
+def test_moving_table_counts_held_never_and_broke(tmp_path):
+    """experiments/moving_table.py: per variant, held with its interval (the summary's),
+    and the rest split into never encircled and hold broken; exit status 2 on a folder
+    that is not a run."""
+    import sys
+
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from synthetic import write_results
+
+    from jaxcr import results
+
+    folder = write_results(tmp_path / "run")
+    mt = load("moving_table")
+    text = mt.table(str(folder))
+    runs = results.load(folder).runs
+    for name, d in runs.groupby("variant", sort=False):
+        never = np.mean(~np.isfinite(d["time_to_encircle"].to_numpy(float)))
+        line = next(x for x in text.splitlines() if x.startswith(f"| {name} |"))
+        assert f"| {d['held'].mean():.1%} [" in line and f"| {never:.1%} |" in line
+    assert mt.main([str(tmp_path / "missing")]) == 2
