@@ -15,7 +15,7 @@ scenario:
   invalid_starts: resample
 c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]
 preset: enveloping
-params: {k_atto: 2.0, clr_goal: 0.02}
+params: {k_atto: 2.0, clr_goal: 0.02, hold_margin: 0.005}
 world: {period: 0.1, hold: 5.0, lookahead: 0.5}
 variants:
   - {name: drift_0mm, world: {drift_speed: 0.0}}

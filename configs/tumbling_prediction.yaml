@@ -10,7 +10,7 @@ chunk_size: 250
 scenario: {kind: box, r_tar: 0.12, target_length: 0.5, invalid_starts: resample}
 c0: [0.05, 0.05, 0.05, 0.15, -0.05, 0.15, 0.0, 0.2]
 preset: enveloping
-params: {k_atto: 2.0, clr_goal: 0.02}
+params: {k_atto: 2.0, clr_goal: 0.02, hold_margin: 0.005}
 world: {period: 0.1, hold: 5.0, nutation: 90.0, tumble_rate: 5.0}
 variants:
   - {name: lookahead_0, world: {lookahead: 0.0}}

@@ -123,7 +123,8 @@ def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Pa
     configuration encircles the target (``metrics.encircled`` at this configuration:
     clear of the solid target and of itself, its sideways escape blocked) AND the axis
     error is <= ``stop_axis_error`` (dropped when the posture term is off:
-    ``posture_form="hinge"`` with ``K_atto = 0``). The eq. (24) gap, a conservative
+    ``posture_form="hinge"`` with ``K_atto = 0``); with a hold (``Options.hold_steps >
+    0``) also a sideways opening below ``2 r_tar - hold_margin``. The eq. (24) gap, a conservative
     stand-in for the opening, is not part of it.
     """
     if options.stop_test == "gap":
@@ -133,4 +134,7 @@ def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Pa
     posture_ok = err <= params.stop_axis_error
     if options.posture_form == "hinge":
         posture_ok = posture_ok | (params.k_atto == 0)
-    return metrics.encircled(clearance, self_clearance, side.blocked) & posture_ok
+    blocked = side.blocked
+    if options.hold_steps > 0:  # a hold starts from a cage with some slack (hold_margin)
+        blocked = blocked & (side.opening < 2 * target.radius - params.hold_margin)
+    return metrics.encircled(clearance, self_clearance, blocked) & posture_ok

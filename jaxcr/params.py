@@ -76,6 +76,10 @@ class Params:
       gap_goal, off_goal, clr_goal, anchor_radial_tol, anchor_axial_tol: m;
         env_goal: rad; err_goal: dimensionless. Set a little inside the tests they serve.
       stop_axis_error: axis-error (eq. 36) bound of ``stop_test="encircled"`` (10 = none).
+      hold_margin: with a hold (``Options.hold_steps > 0``) and ``stop_test="encircled"``,
+        the stop test also asks for a sideways opening this much narrower than the
+        target's diameter (m; ours; 0 = none): a cage that would let the target go by a
+        hair is not taken as the start of the hold. The hold's own test is unchanged.
       relax_step, relax_rate: from planning step ``relax_step`` on, the stop test's
         axis-error bound grows by ``relax_rate`` per step (and ``err_goal`` to at least
         0.8 times it): a lane that has not met the bound may finish with a looser one
@@ -116,6 +120,7 @@ class Params:
     anchor_radial_tol: float = 0.03
     anchor_axial_tol: float = 0.15
     stop_axis_error: float = 10.0
+    hold_margin: float = 0.0
     relax_step: float = 1e9
     relax_rate: float = 10.0
     slide_margin: float = 0.02

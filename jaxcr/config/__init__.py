@@ -61,12 +61,12 @@ from jaxcr.config.models import (MAX_GRID_POINTS, MAX_TRAJECTORY_ROUNDS, Box, Co
                                  Range, RobotOverrides, Scenario, Strict, Trajectories,
                                  Variant, World, WorldOverrides, apply_overrides, parse,
                                  validate_data, variant_c0)
-from jaxcr.config.resolve import (Resolved, ResolvedVariant, load, paper_applies,
-                                  paper_values, resolve)
+from jaxcr.config.resolve import (LATER_DEFAULTS, Resolved, ResolvedVariant, load,
+                                  paper_applies, paper_values, resolve)
 from jaxcr.config.yamlfile import MAX_YAML_CHARS, MAX_YAML_NODES, parse_yaml, read_mapping
 from jaxcr.errors import ConfigError
 
-__all__ = ["MAX_GRID_POINTS", "MAX_TRAJECTORY_ROUNDS", "MAX_YAML_CHARS", "MAX_YAML_NODES",
+__all__ = ["LATER_DEFAULTS", "MAX_GRID_POINTS", "MAX_TRAJECTORY_ROUNDS", "MAX_YAML_CHARS", "MAX_YAML_NODES",
            "Box", "Config", "ConfigError", "Distributed", "Engine", "Finite", "Grid", "Limits",
            "OptionsOverrides", "PaperRef", "ParamsOverrides", "PosFloat", "PosInt",
            "PresetName", "Range", "RobotOverrides", "Resolved", "ResolvedVariant", "Scenario",

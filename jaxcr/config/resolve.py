@@ -28,6 +28,13 @@ from jaxcr.robot import Robot
 
 
 
+#: Fields added after result folders existed, with the value that means "as before":
+#: ``ResolvedVariant.to_dict`` leaves a field out at that value (so the digests and the
+#: metadata of runs from before it stay as they were), and ``results.reader`` puts it back.
+LATER_DEFAULTS: dict[str, dict[str, Any]] = {"options": {"hold_steps": 0},
+                                             "params": {"hold_margin": 0.0}}
+
+
 @dataclasses.dataclass(frozen=True)
 class ResolvedVariant:
     """One variant ready to plan: the jaxcr dataclasses used under ``jit``.
@@ -50,16 +57,19 @@ class ResolvedVariant:
 
     def to_dict(self) -> dict:
         """Plain JSON-able description (for metadata and the digest). A hovering world
-        (``World()``) and ``hold_steps = 0`` are left out, so runs from before the
-        world existed keep their digest (``results.reader`` fills them back in)."""
-        options = _plain(dataclasses.asdict(self.options))
-        if options["hold_steps"] == 0:
-            del options["hold_steps"]
+        (``World()``) and the ``LATER_DEFAULTS`` at their values are left out, so runs
+        from before they existed keep their digest (``results.reader`` fills them back)."""
+        parts = {"options": _plain(dataclasses.asdict(self.options)),
+                 "params": _plain(dataclasses.asdict(self.params))}
+        for part, fields in LATER_DEFAULTS.items():
+            for key, value in fields.items():
+                if parts[part][key] == value:
+                    del parts[part][key]
         out = {
             "name": self.name,
             "robot": _plain(dataclasses.asdict(self.robot)),
-            "options": options,
-            "params": _plain(dataclasses.asdict(self.params)),
+            "options": parts["options"],
+            "params": parts["params"],
             "c0": [float(q) for q in self.c0],
         }
         if self.world != World():
@@ -314,7 +324,12 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
         exclude["world"] = True
     if all(not v.world.model_dump(exclude_none=True) for v in config.variants):
         exclude["variants"] = {"__all__": {"world"}}
-    blob = {"config": config.model_dump(mode="python", exclude=exclude),
+    dump = config.model_dump(mode="python", exclude=exclude)
+    for params in [dump["params"]] + [v["params"] for v in dump["variants"]]:
+        for key in LATER_DEFAULTS["params"]:  # unset later fields: as before they existed
+            if params.get(key, 0) is None:
+                del params[key]
+    blob = {"config": dump,
             "variants": [v.to_dict() for v in variants], "precision": precision}
     text = json.dumps(blob, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()

@@ -2,8 +2,8 @@
 
 It rebuilds every variant's ``Robot``, ``Options`` and ``Params`` and the config from the
 metadata, or fails with a one-line ``ResultsError`` naming what is missing -- it never
-substitutes defaults (a hovering ``world`` and ``hold_steps: 0`` are written by being
-left out, ``ResolvedVariant.to_dict``).
+substitutes defaults (a hovering ``world`` and the ``config.LATER_DEFAULTS`` are written
+by being left out, ``ResolvedVariant.to_dict``).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ import pandas as pd
 from pydantic import ValidationError
 
 from jaxcr import scenarios
-from jaxcr.config import Config, PaperRef, ResolvedVariant, World, paper_values, variant_c0
+from jaxcr.config import (LATER_DEFAULTS, Config, PaperRef, ResolvedVariant, World,
+                          paper_values, variant_c0)
 from jaxcr.errors import ResultsError, pydantic_message
 from jaxcr.params import Options, Params
 from jaxcr.results import summary
@@ -66,17 +67,18 @@ def variants_from_metadata(meta: dict, where: str = "metadata",
             c0 = variant_c0(config, i)  # written before variants had their own C0
         if not isinstance(c0, (list, tuple)) or not all(isinstance(q, (int, float)) for q in c0):
             raise ResultsError(f"{here}: no 'c0' list of joint angles")
-        options = v.get("options")
-        if isinstance(options, dict) and "hold_steps" not in options:
-            options = {**options, "hold_steps": 0}  # ResolvedVariant.to_dict leaves 0 out
+        parts = {k: v.get(k) for k in ("options", "params")}
+        for part, fields in LATER_DEFAULTS.items():  # ResolvedVariant.to_dict leaves them out
+            if isinstance(parts[part], dict):
+                parts[part] = {**fields, **parts[part]}
         try:  # a hovering world is left out too
             world = World.model_validate(v.get("world", {}))
         except ValidationError as exc:
             raise ResultsError(f"{here}.world: {pydantic_message(World, exc.errors()[0])}") from None
         out[v["name"]] = ResolvedVariant(
             v["name"], _rebuild(Robot, v.get("robot"), f"{here}.robot"),
-            _rebuild(Options, options, f"{here}.options"),
-            _rebuild(Params, v.get("params"), f"{here}.params"),
+            _rebuild(Options, parts["options"], f"{here}.options"),
+            _rebuild(Params, parts["params"], f"{here}.params"),
             tuple(float(q) for q in c0), world)
     return out
 
