@@ -192,3 +192,24 @@ def test_runs_carry_the_motion_and_trajectories_the_pose(tmp_path):
     np.testing.assert_allclose(np.linalg.norm(axes, axis=-1), 1.0, rtol=1e-12)
     turned = np.arccos(np.clip(axes[-1] @ axes[0], -1, 1))
     np.testing.assert_allclose(turned, 4.0 * DEG * one["time"].iloc[-1], rtol=1e-9)
+
+
+def test_a_hold_starts_only_from_a_cage_with_slack(box, monkeypatch):
+    """With a hold, ``caging.stop`` also asks for an opening ``hold_margin`` narrower than
+    the target's diameter (here 0.236 m against 2 r_tar = 0.24 m)."""
+    from jaxcr import caging, enclosure, metrics
+
+    side = enclosure.Sideways(jnp.asarray(0.236), jnp.asarray(True), jnp.asarray(True),
+                              jnp.asarray(1, jnp.int32))
+    monkeypatch.setattr(metrics, "sideways", lambda *a: side)
+    monkeypatch.setattr(metrics, "axis_error", lambda *a: jnp.asarray(0.0))
+    t = lane(box.targets, 0)
+    kin = kinematics.forward(ROBOT, C0)
+
+    def stop(hold_steps, margin):
+        opts = Options(stop_test="encircled", posture_form="hinge", hold_steps=hold_steps)
+        return bool(caging.stop(ROBOT, kin, t, Params(hold_margin=margin), opts,
+                                jnp.asarray(0.3), jnp.asarray(0.01), jnp.asarray(0.05)))
+
+    assert stop(0, 0.005)  # no hold: the margin is not read
+    assert not stop(5, 0.005) and stop(5, 0.003) and stop(5, 0.0)

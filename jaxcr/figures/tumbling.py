@@ -105,6 +105,18 @@ def sweep_points(runs: pd.DataFrame, x: str | None = None) -> pd.DataFrame:
                                        "time_q3"])
 
 
+def _curve(ax, d, mid: str, lo: str, hi: str, colour: str, family: str,
+           gids: tuple[str, str]) -> None:
+    """One family's line (``d[mid]`` against ``d["x"]``) with error bars from ``d[lo]`` to
+    ``d[hi]``; gids ``<gids[0]>:<family>`` (line) and ``<gids[1]>:<family>`` (bars)."""
+    xs, y = d["x"].to_numpy(), d[mid].to_numpy()
+    err = np.stack([y - d[lo].to_numpy(), d[hi].to_numpy() - y])
+    (line,) = ax.plot(xs, y, marker="o", ms=4, color=colour, label=family)
+    line.set_gid(f"{gids[0]}:{family}")
+    eb = ax.errorbar(xs, y, yerr=err, fmt="none", ecolor=colour, capsize=3, lw=1)
+    eb.lines[2][0].set_gid(f"{gids[1]}:{family}")
+
+
 @draw.default_style
 def fig_tumbling(runs: pd.DataFrame, title: str | None = None, x: str | None = None):
     """The moving-target sweep in two panels, one line per family (``family``).
@@ -133,20 +145,10 @@ def fig_tumbling(runs: pd.DataFrame, title: str | None = None, x: str | None = N
     for i, (f, d) in enumerate(pts.groupby("family", sort=False)):
         colour = f"C{i % 10}"
         d = d.sort_values("x", kind="stable")
-        xs, rate = d["x"].to_numpy(), d["held_rate"].to_numpy()
-        err = np.stack([rate - d["held_lo"].to_numpy(), d["held_hi"].to_numpy() - rate])
-        (line,) = ax_a.plot(xs, rate, marker="o", ms=4, color=colour, label=f)
-        line.set_gid(f"held:{f}")
-        eb = ax_a.errorbar(xs, rate, yerr=err, fmt="none", ecolor=colour, capsize=3, lw=1)
-        eb.lines[2][0].set_gid(f"held_ci:{f}")
+        _curve(ax_a, d, "held_rate", "held_lo", "held_hi", colour, f, ("held", "held_ci"))
         t = d[np.isfinite(d["time_median"].to_numpy())]
         if not t.empty:
-            xt, med = t["x"].to_numpy(), t["time_median"].to_numpy()
-            err = np.stack([med - t["time_q1"].to_numpy(), t["time_q3"].to_numpy() - med])
-            (line,) = ax_b.plot(xt, med, marker="o", ms=4, color=colour, label=f)
-            line.set_gid(f"time:{f}")
-            eb = ax_b.errorbar(xt, med, yerr=err, fmt="none", ecolor=colour, capsize=3, lw=1)
-            eb.lines[2][0].set_gid(f"time_iqr:{f}")
+            _curve(ax_b, t, "time_median", "time_q1", "time_q3", colour, f, ("time", "time_iqr"))
     ax_a.set_ylim(-0.03, 1.03)
     ax_a.set_ylabel("held rate (fraction of rounds)")
     ax_a.set_title("(a) held: encircled, and kept encircled and collision-free for the hold"
