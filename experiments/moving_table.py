@@ -33,7 +33,7 @@ def _share(among: np.ndarray, flags: np.ndarray) -> str:
 def table(folder: str) -> str:
     res = results.load(folder)
     runs, summary = res.runs, res.summary().set_index("variant")
-    lines = [f"{folder} (seed {res.config.seed})",
+    lines = [f"{folder} (seed {res.config.seed}):", "",
              "| variant | tumble (deg/s) | drift (m/s) | rounds | held [95 % CI] | never | broke "
              "| collided | time to encircle (s): median [IQR] | relative speed (m/s) | marginal "
              "| posture |",

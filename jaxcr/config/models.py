@@ -103,11 +103,11 @@ def _options_model() -> type[BaseModel]:
 
 
 def _params_model() -> type[BaseModel]:
-    """Overrides of ``Params``: gains ``k_*`` >= 0, everything else > 0 and finite
-    except ``max_joint_step``, which may be ``.inf`` (no cap)."""
+    """Overrides of ``Params``: gains ``k_*`` and ``hold_margin`` >= 0, everything else
+    > 0 and finite except ``max_joint_step``, which may be ``.inf`` (no cap)."""
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(Params):
-        if f.name.startswith("k_"):
+        if f.name.startswith("k_") or f.name == "hold_margin":
             tp = Annotated[float, Field(ge=0, allow_inf_nan=False)]
         elif f.name == "max_joint_step":
             tp = Annotated[float, Field(gt=0, allow_inf_nan=True)]
