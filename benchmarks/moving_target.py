@@ -53,15 +53,7 @@ from jaxcr import engine, grasping, planner, presets, scenarios, worlds  # noqa:
 from jaxcr.config import World  # noqa: E402
 from jaxcr.params import Options, Params  # noqa: E402
 from jaxcr.robot import Robot  # noqa: E402
-
-
-def timed(fn, repeat: int) -> list[float]:
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn())
-        out.append(time.perf_counter() - t0)
-    return out
+from timing import timed  # noqa: E402  (benchmarks/timing.py)
 
 
 def main() -> None:
