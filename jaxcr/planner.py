@@ -266,10 +266,11 @@ def physics(
     observation, the stop test and the hold's test see it at ``t``; a move is measured
     against it at ``t + T`` and certified with its motion over the period
     (``stepping.backtrack``'s ``spread``; with ``cap``, the next observation's
-    ``delta``). A hovering target gives the same values at every ``t``. While
-    ``holding`` (the hold after the stop test, ``Options.hold_steps > 0``) the move is
-    the tracking step ``stepping.follow`` instead (the arm rides along with the target;
-    it stands still beside a hovering one), certified the same way.
+    ``delta``). A hovering target gives the same values at every ``t``. With
+    ``Options.hold_steps > 0``, from the period in which the stop test first holds and
+    while ``holding`` (the hold after it), the move is the tracking step
+    ``stepping.follow`` instead (the arm rides along with the target; it stands still
+    beside a hovering one), certified the same way.
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -353,10 +354,10 @@ def observed_step(
 ) -> tuple[PlanState, Observation]:
     """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
     q = state.q
-    tr = physics(robot, q, target, params, options, state.step, state.encircled_at >= 0)
+    holding = state.encircled_at >= 0
+    tr = physics(robot, q, target, params, options, state.step, holding)
     g, c = tr.observation.gap, tr.observation.clearance
     finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(g)
-    holding = state.encircled_at >= 0
     first = ~holding & tr.stop
     broken = holding & ~tr.enclosed
     ends = (first & (options.hold_steps == 0)) | broken | (
