@@ -16,6 +16,8 @@ joints (``jax.jacfwd``), which compiles far faster than reverse mode here.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import jax
 import jax.numpy as jnp
 
@@ -74,7 +76,9 @@ def potential(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
 
 
 def joint_increment(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
-                    options: Options, step: jnp.ndarray) -> jnp.ndarray:
+                    options: Options, step: jnp.ndarray,
+                    view: Callable[[jnp.ndarray], tuple[tg.Target, jnp.ndarray]] | None = None,
+                    ) -> jnp.ndarray:
     """The caging objective's contribution to dQ (rad per unit ``dt``), ``(2S,)``.
 
     ``objective="hinge"``: ``-J^T r`` = ``-dU/dq``. ``objective="lm"``: the damped
@@ -84,14 +88,28 @@ def joint_increment(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Par
     before the cap; from planning step ``gd_step`` on it is ``-J^T r`` instead (a lane
     the Gauss-Newton steps have not finished descends in another direction).
     ``objective="none"``: zeros.
+
+    ``view`` (ours; a free base, ``Options.reaction = "aware"``): ``d -> (target, rows)``,
+    the target as the base sees it after the joint increment ``d`` (the base's reaction,
+    ``servicer.reaction``) and extra residual rows (the base attitude's). The residuals
+    are then ``r(q + d, view(d))`` with the rows appended, and ``J`` their derivative in
+    ``d`` at 0: the generalized Jacobian.
     """
     if options.objective == "none":
         return jnp.zeros_like(q)
-    def f(x):
-        r = residuals(robot, x, target, params, options)
-        return r, r  # the residuals once: as jacfwd's output and as its primal (aux)
+    if view is None:
+        def f(x):
+            r = residuals(robot, x, target, params, options)
+            return r, r  # the residuals once: as jacfwd's output and as its primal (aux)
 
-    jac, r = jax.jacfwd(f, has_aux=True)(q)
+        jac, r = jax.jacfwd(f, has_aux=True)(q)
+    else:
+        def f(d):
+            seen, rows = view(d)
+            r = jnp.concatenate([residuals(robot, q + d, seen, params, options), rows])
+            return r, r
+
+        jac, r = jax.jacfwd(f, has_aux=True)(jnp.zeros_like(q))
     grad = jac.T @ r
     if options.objective == "hinge":
         return -grad

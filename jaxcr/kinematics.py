@@ -143,6 +143,16 @@ def forward(robot: Robot, q: jnp.ndarray) -> Kinematics:
     return Kinematics(joints, x_axes, y_axes, seg_ends, key_points)
 
 
+def link_frames(robot: Robot, q: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Every rigid link's frame, base to tip (eq. 1-2): ``(rot (..., L, 3, 3), origin
+    (..., L, 3))``, ``L = n_segments (J + 1)`` (``contact.n_links``). Link ``l``'s origin
+    is its proximal end (the segment base or the joint before it) and it runs along its
+    frame's ``z`` axis for its length (``contact.link_lengths``)."""
+    q = _check_q(robot, q)
+    _, _, _, link_rot, link_pos, _ = _links(robot, q)
+    return link_rot, link_pos
+
+
 def segment_end_points(robot: Robot, q: jnp.ndarray) -> jnp.ndarray:
     """``(..., S + 1, 3)`` the base origin and every segment end ``P_{j,end}`` (eq. 1-3).
 

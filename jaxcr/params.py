@@ -31,6 +31,8 @@ Objective = Literal["none", "hinge", "lm"]
 CagingFields = Literal["off", "on"]
 GapPoints = Literal["backbone", "inner"]
 JointLimits = Literal["clip", "none"]
+Base = Literal["fixed", "free"]
+Reaction = Literal["ignore", "aware"]
 TargetAxis = Literal["as_given", "flipped"]
 
 
@@ -80,6 +82,14 @@ class Params:
         the stop test also asks for a sideways opening this much narrower than the
         target's diameter (m; ours; 0 = none): a cage that would let the target go by a
         hair is not taken as the start of the hold. The hold's own test is unchanged.
+      k_attitude: with a free base and ``Options.reaction = "aware"``, the weight of the
+        base-attitude residual rows ``sqrt(k_attitude) (phi + w(d))`` in the caging
+        objective's LM step (``phi``: the base's attitude change so far, ``w(d)``: the
+        increment's reaction, to first order; ours; 0 = off): the planner spends its
+        spare freedom on keeping the servicer's attitude still.
+      max_cable_speed: the largest driving-cable speed (m/s; eq. 4-6 lengths over the
+        period ``T``) a step may ask for; a step that would exceed it is scaled down
+        (``stepping.cable_limit``; ours; ``inf`` = no limit).
       relax_step, relax_rate: from planning step ``relax_step`` on, the stop test's
         axis-error bound grows by ``relax_rate`` per step (and ``err_goal`` to at least
         0.8 times it): a lane that has not met the bound may finish with a looser one
@@ -121,6 +131,8 @@ class Params:
     anchor_axial_tol: float = 0.15
     stop_axis_error: float = 10.0
     hold_margin: float = 0.0
+    k_attitude: float = 0.0
+    max_cable_speed: float = math.inf
     relax_step: float = 1e9
     relax_rate: float = 10.0
     slide_margin: float = 0.02
@@ -184,6 +196,16 @@ class Options:
       gap_points: ``backbone`` takes P_A, P_E on the backbone; ``inner`` moves them
         r_CR towards the target axis (Figure 8).
       joint_limits: ``clip`` to ``[-q_max, q_max]`` after each step, or ``none``.
+      base: ``fixed`` (the paper: the arm's base is the inertial frame) or ``free``: a
+        free-floating servicer with zero momentum (``jaxcr.servicer``): each move turns
+        and shifts the base, the target is seen from the moved base. Computed from the
+        config's ``world.base`` (ours).
+      reaction: with a free base, ``ignore`` plans as if the base were fixed (and
+        suffers the reaction); ``aware`` differentiates the caging objective through
+        the one-period reaction (the generalized Jacobian; ``caging.joint_increment``)
+        (ours).
+      base_substeps: midpoint steps per period integrating the base attitude
+        (``servicer.advance``; ours).
 
     Forms of ours (not the paper's; docs/MODEL.md "Beyond the paper"):
 
@@ -232,6 +254,9 @@ class Options:
     objective: Objective = struct.static_field(default="none")
     gap_points: GapPoints = struct.static_field(default="inner")
     joint_limits: JointLimits = struct.static_field(default="clip")
+    base: Base = struct.static_field(default="fixed")
+    reaction: Reaction = struct.static_field(default="ignore")
+    base_substeps: int = struct.static_field(default=4)
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -239,7 +264,7 @@ class Options:
             if value not in allowed:
                 raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, "
                                  f"got {value!r}")
-        for name in ("n_grasp", "max_steps"):
+        for name in ("n_grasp", "max_steps", "base_substeps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
@@ -267,7 +292,7 @@ OURS: dict[str, tuple[str, ...] | None] = {
     "posture_form": ("potential", "hinge"),
     "repulsion_distance": ("sphere", "capsule"),
     "attraction_point": None, "caging_fields": None, "step_control": None,
-    "stop_test": None, "objective": None,
+    "stop_test": None, "objective": None, "base": None, "reaction": None,
 }
 
 #: The paper's open choices alone (``CHOICES`` without ``OURS``): the variant sweep's axes.

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 
 from jaxcr import caging, contact, fields, kinematics, metrics, stepping, struct, vec
 from jaxcr import scene as sc
+from jaxcr import servicer as sv
 from jaxcr import target as tg
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -79,6 +80,11 @@ class PlanState:
       encircled_at: the step at which the stop test first held (int32; -1 before).
       hold_broken: during the hold after it (``Options.hold_steps``), some observed
         configuration did not encircle the target (``metrics.encircled`` there).
+      base: the base's pose (``servicer.Pose``: the arm's mount frame in the inertial
+        frame; the identity with a fixed base, ``Options.base``).
+      previous_base: the base's pose before the last move.
+      max_cable_speed: the largest driving-cable speed of any move so far (m/s; eq. 4-6
+        lengths, ``stepping.segment_cables``, over the period).
     """
 
     q: jnp.ndarray
@@ -99,6 +105,9 @@ class PlanState:
     previous: jnp.ndarray
     encircled_at: jnp.ndarray
     hold_broken: jnp.ndarray
+    base: sv.Pose
+    previous_base: sv.Pose
+    max_cable_speed: jnp.ndarray
 
 
 class Outcome(NamedTuple):
@@ -135,7 +144,15 @@ class Outcome(NamedTuple):
       relative_speed: the largest speed (m/s) of a grasping-segment backbone vertex
         relative to the target's surface point nearest it, at the end (the arm's
         velocity over the last period, the surface's at the final time): what a soft
-        capture must absorb.
+        capture must absorb. With a free base, velocities are inertial (the base's
+        motion over the last period included).
+      base_attitude_change: the angle (deg) the base has turned by at the end (0 with a
+        fixed base): what the servicer's attitude control must undo.
+      base_displacement: how far (m) the arm's mount point has moved at the end.
+      momentum_residual: ``|(P, L)| / |(P_0, L_0)|`` of the last move: the momentum the
+        base twist the plan applied leaves, over the momentum the same joint rates carry
+        with the base held (``servicer.momentum``; 0 with a fixed base or no move).
+      max_cable_speed: as in ``PlanState`` (m/s).
       q: ``(2S,)`` final configuration (rad).
     """
 
@@ -163,6 +180,10 @@ class Outcome(NamedTuple):
     time_to_encircle: jnp.ndarray
     held: jnp.ndarray
     relative_speed: jnp.ndarray
+    base_attitude_change: jnp.ndarray
+    base_displacement: jnp.ndarray
+    momentum_residual: jnp.ndarray
+    max_cable_speed: jnp.ndarray
     q: jnp.ndarray
 
 
@@ -177,7 +198,7 @@ class Observation(NamedTuple):
       forces: the fields at ``q`` (``fields.Forces``).
       time: ``()`` the step's time ``t = step T`` (s).
       target: the target where it is at ``time`` (``scene.at``; as the scenario gives
-        its axis, before ``fields.planning_target``).
+        its axis, before ``fields.planning_target``; inertial frame).
     """
 
     gap: jnp.ndarray
@@ -206,6 +227,9 @@ class Transition(NamedTuple):
       enclosed: ``metrics.encircled`` at ``q`` (before the move) against the target
         where it is (the hold's test; computed only with ``Options.hold_steps > 0``,
         else ``stop``).
+      base: the base's pose after the move (``servicer.advance``; unchanged with a
+        fixed base).
+      cable_speed: the move's largest driving-cable speed (m/s).
     """
 
     q: jnp.ndarray
@@ -217,6 +241,8 @@ class Transition(NamedTuple):
     swept: jnp.ndarray
     delta: jnp.ndarray
     enclosed: jnp.ndarray
+    base: sv.Pose
+    cable_speed: jnp.ndarray
 
 
 World = tg.Target | sc.Scene
@@ -247,6 +273,9 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
         previous=q0,
         encircled_at=jnp.full((), -1, jnp.int32),
         hold_broken=jnp.zeros((), bool),
+        base=sv.Pose.identity(dt),
+        previous_base=sv.Pose.identity(dt),
+        max_cable_speed=jnp.zeros((), dt),
     )
 
 
@@ -256,6 +285,7 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
 def physics(
     robot: Robot, q: jnp.ndarray, target: World, params: Params, options: Options,
     step: jnp.ndarray | int = 0, holding: jnp.ndarray | bool = False,
+    base: sv.Pose | None = None,
 ) -> Transition:
     """One planning period of one lane at ``q`` (planning step ``step``): observe, then
     move (Figure 5).
@@ -271,6 +301,14 @@ def physics(
     while ``holding`` (the hold after it), the move is the tracking step
     ``stepping.follow`` instead (the arm rides along with the target; it stands still
     beside a hovering one), certified the same way.
+    With a free base (``Options.base = "free"``; ours) the target is seen from the base
+    at ``base`` (``servicer.view``: every kinematic quantity is in the arm's mount
+    frame), the base moves with the arm by zero momentum (``servicer.advance``), and
+    the certificates add the target's apparent motion from that (``servicer.motion_bound``).
+    With ``Options.reaction = "aware"`` the caging objective's step is taken through the
+    one-period reaction (``servicer.reaction``, the generalized Jacobian), with the
+    attitude rows of ``Params.k_attitude``. Every move is scaled to the driving-cable
+    speed limit (``stepping.cable_limit``, ``Params.max_cable_speed``).
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -282,9 +320,12 @@ def physics(
     world = sc.of(target)
     t = sc.time(world, step)
     raw = sc.at(world, t)
-    tgt = fields.planning_target(raw, options)
-    seen = fields.planning_target(sc.at(world, t + world.lookahead), options)
-    after = fields.planning_target(sc.at(world, t + world.period), options)
+    free = options.base == "free"
+    pose = sv.Pose.identity(q.dtype) if base is None else base
+    local = (lambda x: sv.view(pose, x)) if free else (lambda x: x)  # noqa: E731
+    tgt = fields.planning_target(local(raw), options)
+    seen = fields.planning_target(local(sc.at(world, t + world.lookahead)), options)
+    after = fields.planning_target(local(sc.at(world, t + world.period)), options)
     spread = world.period * sc.speed_bound(world, tgt)
     if options.objective != "none" or options.stop_test == "encircled":
         params = caging.relaxed(params, step)
@@ -300,18 +341,29 @@ def physics(
                                                                  options.n_grasp).blocked)
     dq, f = fields.joint_increment(robot, q, seen, params, options, kin)
     if options.objective != "none":
-        dq = dq + caging.joint_increment(robot, q, seen, params, options, step)
+        dq = dq + caging.joint_increment(robot, q, seen, params, options, step,
+                                         _reaction_view(robot, world, pose, q, seen, params)
+                                         if free and options.reaction == "aware" else None)
     escape = None
     if options.step_control == "slide":
         dq, escape = stepping.slide(robot, q, kin, dq, seen, params)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
     if options.hold_steps > 0:
-        ride = stepping.follow(robot, q, kin, tgt, sc.surface_velocity(world, t, kin.key_points),
-                               world.period, params)
+        if free:  # the body's velocity at the key points, in the mount frame
+            surface = pose.rotation.T @ sc.surface_velocity(
+                world, t, sv.to_inertial(pose, kin.key_points)).T
+            surface = surface.T
+        else:
+            surface = sc.surface_velocity(world, t, kin.key_points)
+        ride = stepping.follow(robot, q, kin, tgt, surface, world.period, params)
         tracking = holding | stop  # from the period the stop test first holds in
         delta = jnp.where(tracking, ride, delta)
         if escape is not None:
             escape = jnp.where(tracking, ride, escape)
+    reach = params.max_cable_speed * world.period
+    delta = stepping.cable_limit(robot, q, delta, reach)
+    if escape is not None:
+        escape = stepping.cable_limit(robot, q, escape, reach)
 
     def limit(x):
         return jnp.clip(x, -robot.q_max, robot.q_max) if options.joint_limits == "clip" else x
@@ -326,8 +378,67 @@ def physics(
         move = stepping.backtrack(robot, q, kin, delta, links, after, options.backtracks,
                                   limit, escape, spread)
         bound = jnp.where(move.stalled, spread, jnp.zeros_like(links))
+    moved = pose
+    swept = move.swept
+    if free:  # the base's reaction to the accepted move, and its share of the certificate
+        moved, swept, bound = _base_certificate(robot, world, pose, q, kin, move, links, t,
+                                                spread, bound, options)
+    cables = stepping.segment_cables(robot, q)
+    speed = jnp.max(jnp.abs(stepping.segment_cables(robot, move.q) - cables)) / world.period
     return Transition(move.q, hit, Observation(g, c, links, c_self, f, t, raw), stop,
-                      move.halvings, move.stalled, move.swept, bound, enclosed)
+                      move.halvings, move.stalled, swept, bound, enclosed, moved, speed)
+
+
+def _reaction_view(robot: Robot, world: sc.Scene, pose: sv.Pose, q: jnp.ndarray,
+                   seen: tg.Target, params: Params):
+    """``caging.joint_increment``'s ``view`` for ``reaction="aware"``: ``d -> (the target
+    ``seen`` from the base displaced by the increment's reaction, the attitude rows
+    sqrt(k_attitude) (phi + w(d)))`` (``servicer.reaction``; ``phi``: the base's
+    attitude change so far)."""
+    serv = sc.servicer(world)
+    phi = sv.attitude_vector(pose.rotation)
+
+    def view(d):
+        moved, w = sv.reaction(robot, serv, q, d)
+        return sv.view(moved, seen), jnp.sqrt(params.k_attitude) * (phi + w)
+
+    return view
+
+
+def _base_certificate(robot: Robot, world: sc.Scene, pose: sv.Pose, q: jnp.ndarray,
+                      kin: kinematics.Kinematics, move: stepping.Move, links: jnp.ndarray,
+                      t, spread, bound: jnp.ndarray, options: Options):
+    """With a free base: the base's pose after ``move`` (``servicer.path``) and the move's
+    swept-path certificate with the base's motion in it: ``(moved, swept, bound)``.
+
+    Over the period the target moves in the mount frame by the base's motion too
+    (``servicer.motion_bound``, per sub-interval of the path). With ``cap`` that is added
+    to the next observation's motion bound. With ``backtrack``/``slide`` the certificate
+    is the better of two lower bounds: the move's own (measured with the base still)
+    less the base's whole share, and the chain over the path's ``n`` nodes: the exact
+    link clearances at every node (the arm at ``q_k``, the target at ``t + k T / n`` as
+    the base at node ``k`` sees it), each sub-interval ``contact.swept_clearance`` with
+    ``1/n`` of the arm's motion bound and of the target's own, plus the base's share
+    over that sub-interval."""
+    n = options.base_substeps
+    qs, poses = sv.path(robot, sc.servicer(world), pose, q, move.q, n)
+    node = lambda k: jax.tree.map(lambda x: x[k], poses)  # noqa: E731
+    moved = node(n)
+    times = t + world.period * jnp.arange(n + 1, dtype=q.dtype) / n
+    targets = [sc.at(world, times[k]) for k in range(n + 1)]
+    shifts = jnp.stack([sv.motion_bound(node(k), node(k + 1), targets[k + 1]) for k in range(n)])
+    if options.step_control == "cap":
+        return moved, move.swept, bound + jnp.sum(shifts)
+    clear = [links] + [
+        contact.link_clearances(robot, kinematics.forward(robot, qs[k]),
+                                fields.planning_target(sv.view(node(k), targets[k]), options))
+        for k in range(1, n + 1)]
+    arm = contact.motion_bound(robot, kin, move.q - q)
+    chain = jnp.min(jnp.stack([
+        contact.swept_clearance(clear[k], clear[k + 1], (arm + spread) / n + shifts[k])
+        for k in range(n)]))
+    swept = jnp.where(move.stalled, move.swept, jnp.maximum(move.swept - jnp.sum(shifts), chain))
+    return moved, swept, bound
 
 
 # ----------------------------------------------------------------- generic step around it
@@ -355,7 +466,7 @@ def observed_step(
     """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
     q = state.q
     holding = state.encircled_at >= 0
-    tr = physics(robot, q, target, params, options, state.step, holding)
+    tr = physics(robot, q, target, params, options, state.step, holding, state.base)
     g, c = tr.observation.gap, tr.observation.clearance
     finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(g)
     first = ~holding & tr.stop
@@ -394,6 +505,11 @@ def observed_step(
         previous=jnp.where(moves, q, state.previous),
         encircled_at=jnp.where(first, state.step, state.encircled_at),
         hold_broken=state.hold_broken | broken,
+        base=jax.tree.map(lambda a, b: jnp.where(moves, a, b), tr.base, state.base),
+        previous_base=jax.tree.map(lambda a, b: jnp.where(moves, a, b), state.base,
+                                   state.previous_base),
+        max_cable_speed=jnp.where(moves, jnp.maximum(state.max_cable_speed, tr.cable_speed),
+                                  state.max_cable_speed),
     )
     running = state.status == RUNNING
     return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), tr.observation
@@ -428,7 +544,9 @@ def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> 
     at the final time ``step T``."""
     world = sc.of(target)
     t = sc.time(world, state.step)
-    tgt = fields.planning_target(sc.at(world, t), options)
+    free = options.base == "free"
+    raw = sc.at(world, t)
+    tgt = fields.planning_target(sv.view(state.base, raw) if free else raw, options)
     kin = kinematics.forward(robot, state.q)
     side = metrics.sideways(robot, kin, tgt, options.n_grasp)
     encircled = metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked)
@@ -459,21 +577,46 @@ def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> 
         encircled=encircled,
         time_to_encircle=jnp.where(started, sc.time(world, state.encircled_at), jnp.nan),
         held=held,
-        relative_speed=relative_speed(robot, state, world, t, tgt, options.n_grasp),
+        relative_speed=relative_speed(robot, state, world, t, tgt, options.n_grasp, free),
+        base_attitude_change=jnp.degrees(sv.log_angle(state.base.rotation)),
+        base_displacement=vec.norm(state.base.position),
+        momentum_residual=(momentum_residual(robot, state, world) if free
+                           else jnp.zeros((), state.q.dtype)),
+        max_cable_speed=state.max_cable_speed,
         q=state.q,
     )
 
 
+def momentum_residual(robot: Robot, state: PlanState, world: sc.Scene) -> jnp.ndarray:
+    """``()`` ``|(P, L)| / |(P_0, L_0)|`` (``servicer.momentum``, each part in its units)
+    at the start of the last move, joint rates ``(q - previous) / T``, with the base
+    twist the plan applied (``servicer.base_twist``) against the base held still (0
+    when the plan never moved)."""
+    serv = sc.servicer(world)
+    rate = (state.q - state.previous) / world.period
+    v, w = sv.base_twist(robot, serv, state.previous, rate)
+    p, ang = sv.momentum(robot, serv, state.previous, rate, v, w)
+    p0, ang0 = sv.momentum(robot, serv, state.previous, rate, 0 * v, 0 * w)
+    scale = vec.norm(p0) + vec.norm(ang0)
+    return jnp.where(scale > 0, (vec.norm(p) + vec.norm(ang)) / jnp.where(scale > 0, scale, 1.0),
+                     0.0)
+
+
 def relative_speed(robot: Robot, state: PlanState, world: sc.Scene, t, tgt: tg.Target,
-                   n_grasp: int) -> jnp.ndarray:
+                   n_grasp: int, free: bool = False) -> jnp.ndarray:
     """``()`` the largest speed (m/s) of a grasping-segment backbone vertex (``M + 1`` of
     them, ``metrics.grasp_chain``) relative to the target's surface point nearest it:
     ``max_j |(P_j(q) - P_j(q_prev)) / T - v_tar(s_j, t)|``, ``s_j = P_j - d_j u_j``
-    (``target.cylinder_distance``), ``v_tar`` the body's point velocity at ``t``."""
+    (``target.cylinder_distance``), ``v_tar`` the body's point velocity at ``t``. With
+    ``free`` (a free base) the points are taken to the inertial frame with the base's
+    poses after and before the last move (``tgt`` is in the mount frame)."""
     now = metrics.grasp_chain(robot, kinematics.forward(robot, state.q), n_grasp)
     before = metrics.grasp_chain(robot, kinematics.forward(robot, state.previous), n_grasp)
     d, u = tg.cylinder_distance(tgt, now)
     surface = now - d[..., None] * u
+    if free:
+        now, surface = sv.to_inertial(state.base, now), sv.to_inertial(state.base, surface)
+        before = sv.to_inertial(state.previous_base, before)
     v = (now - before) / world.period - sc.surface_velocity(world, t, surface)
     return jnp.max(vec.norm(v))
 
@@ -508,7 +651,12 @@ class Trajectory(NamedTuple):
       f_rep: ``(T,)`` ``sum_i |F_rep,i|`` at ``q``.
       time: ``(T,)`` the record's time ``k T`` (s).
       centre, axis: ``(T, 3)`` the target's centre (m) and unit axis at ``time``
-        (``Observation.target``).
+        (``Observation.target``; inertial frame).
+      base_position: ``(T, 3)`` the arm's mount point in the inertial frame (m; 0 with a
+        fixed base).
+      base_quaternion: ``(T, 4)`` the base's attitude ``(w, x, y, z)``, ``w >= 0``.
+      cables: ``(T, S, 3)`` the driving-cable lengths (m; eq. 4-6,
+        ``stepping.segment_cables``).
     """
 
     q: jnp.ndarray
@@ -522,6 +670,9 @@ class Trajectory(NamedTuple):
     time: jnp.ndarray
     centre: jnp.ndarray
     axis: jnp.ndarray
+    base_position: jnp.ndarray
+    base_quaternion: jnp.ndarray
+    cables: jnp.ndarray
 
 
 def n_records(options: Options) -> int:
@@ -529,7 +680,7 @@ def n_records(options: Options) -> int:
     return options.max_steps + 1 + options.hold_steps
 
 
-def record(state: PlanState, observation: Observation) -> Trajectory:
+def record(robot: Robot, state: PlanState, observation: Observation) -> Trajectory:
     """One record of ``Trajectory`` (no time axis): ``state`` before a step and what that
     step observed (``rollout`` and ``jaxcr.engine.record`` share it)."""
     f = observation.forces
@@ -545,6 +696,9 @@ def record(state: PlanState, observation: Observation) -> Trajectory:
         time=observation.time,
         centre=observation.target.centre,
         axis=observation.target.axis,
+        base_position=state.base.position,
+        base_quaternion=sv.quaternion(state.base.rotation),
+        cables=stepping.segment_cables(robot, state.q),
     )
 
 
@@ -552,11 +706,11 @@ def rollout(
     robot: Robot, q0: jnp.ndarray, target: World, params: Params, options: Options
 ) -> Trajectory:
     """Record every step of one plan with ``lax.scan`` (memory: ``n_records(options)
-    x (2S + 14)`` numbers per lane)."""
+    x (5 S + 21)`` numbers per lane)."""
 
     def body(state, _):
         new, obs = observed_step(robot, state, target, params, options)
-        return new, record(state, obs)
+        return new, record(robot, state, obs)
 
     _, traj = jax.lax.scan(body, init_state(robot, q0, target), None,
                            length=n_records(options))
@@ -682,6 +836,6 @@ def make(robot: Robot, options: Options) -> Planner:
             init=lambda q, t: init_state(robot, q, t),
             step=lambda s, t, p: observed_step(robot, s, t, p, options),
             outcome=lambda s, t: outcome(robot, s, t, options),
-            record=record,
+            record=lambda s, o: record(robot, s, o),
         ),
     )

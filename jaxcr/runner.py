@@ -19,6 +19,7 @@ builds the new run in a sibling folder and swaps it in only when it is complete.
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import sys
@@ -152,7 +153,9 @@ def plan_rounds(
     planned = plan_lanes(resolved.variants, scenes, starts, resolved.dtype,
                          settings(resolved), on_chunk=on_chunk, on_compile=on_compile)
     return pd.concat([results.outcome_rows(resolved.config.seed, v.name, ts, p.outcome,
-                                           resolved.robot.n_segments, s.motion)
+                                           resolved.robot.n_segments, s.motion,
+                                           v.world.mass_ratio if v.options.base == "free"
+                                           else math.inf)
                       for v, p, s in zip(resolved.variants, planned, scenes)],
                      ignore_index=True)
 

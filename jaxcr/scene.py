@@ -19,6 +19,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from jaxcr import motion as mo
+from jaxcr import servicer as sv
 from jaxcr import struct, vec
 from jaxcr.target import Target
 
@@ -40,12 +41,15 @@ class Scene:
       lookahead: ``()`` (s) how far ahead of ``t`` the planner's fields see the target
         (prediction, ours; 0: where it is now). The stop test and the clearances see
         it where it is.
+      servicer: the mass model of the arm and its base (``jaxcr.servicer.Servicer``),
+        read only with a free base (``Options.base = "free"``); ``None``: its defaults.
     """
 
     target: Target
     motion: mo.Motion
     period: jnp.ndarray
     lookahead: jnp.ndarray
+    servicer: sv.Servicer | None = None
 
 
 def still(target: Target, period=PERIOD) -> Scene:
@@ -59,6 +63,13 @@ def still(target: Target, period=PERIOD) -> Scene:
 def of(world: Scene | Target) -> Scene:
     """``world`` as a ``Scene`` (a ``Target`` becomes ``still(target)``)."""
     return world if isinstance(world, Scene) else still(world)
+
+
+def servicer(scene: Scene) -> sv.Servicer:
+    """The scene's ``Servicer`` (its defaults, in the period's dtype, when it has none)."""
+    if scene.servicer is not None:
+        return scene.servicer
+    return sv.Servicer.make(dtype=scene.period.dtype)
 
 
 def time(scene: Scene, step) -> jnp.ndarray:

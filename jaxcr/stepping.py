@@ -56,6 +56,29 @@ def cap(delta: jnp.ndarray, max_joint_step) -> jnp.ndarray:
     return delta * jnp.where(capped, max_joint_step / jnp.maximum(size, 1e-30), 1.0)
 
 
+def segment_cables(robot: Robot, q: jnp.ndarray) -> jnp.ndarray:
+    """``(..., S, 3)`` the driving-cable lengths (m) of each segment, eq. (4)-(6): the
+    three cables of segment ``j`` span the two disks of one joint (the linkage cables
+    make the segment's other joints follow; docs/MODEL.md "Cables")."""
+    return kinematics.cable_lengths(robot, q)[..., ::robot.joints_per_segment, :]
+
+
+def cable_limit(robot: Robot, q: jnp.ndarray, delta: jnp.ndarray, reach) -> jnp.ndarray:
+    """``(2S,)`` ``delta`` scaled down so that no driving cable changes length by more
+    than ``reach`` (m; ``max_cable_speed T``) over the move ``q -> q + delta`` (ours).
+
+    The scale is ``min(1, reach / max_k |l_k(q + delta) - l_k(q)|)``, applied twice (the
+    second time to the scaled move): the lengths are smooth in ``q``, so one scaling
+    meets ``reach`` to second order in the step (0.4 % over it for a 0.03 rad step) and
+    the second to the square of that (measured by the plans' ``max_cable_speed``;
+    ``tests/test_floating.py``). ``reach = inf`` returns ``delta`` value for value."""
+    now = segment_cables(robot, q)
+    for _ in range(2):
+        change = jnp.max(jnp.abs(segment_cables(robot, q + delta) - now))
+        delta = delta * jnp.minimum(1.0, reach / change)
+    return delta
+
+
 def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: jnp.ndarray,
               links: jnp.ndarray, target: tg.Target, n: int,
               limit: Callable[[jnp.ndarray], jnp.ndarray],

@@ -29,6 +29,7 @@ import numpy as np
 from jaxcr import scenarios
 from jaxcr.motion import Motion
 from jaxcr.scene import Scene
+from jaxcr.servicer import Servicer
 from jaxcr.target import Target
 
 #: The salt of the motion's uniforms (1: the start perturbation, 2: target redraws).
@@ -44,6 +45,10 @@ class WorldSpec(Protocol):
     drift_speed: float | Sequence[float]  # m/s, number or [min, max]
     density: float  # kg/m^3
     lookahead: float  # s
+    mass_ratio: float  # base mass / arm mass
+    base_size: float  # m
+    link_density: float  # kg/m^3
+    link_wall: float  # m
 
 
 def _draw(value, u: np.ndarray) -> np.ndarray:
@@ -84,9 +89,13 @@ def motions(world: WorldSpec, seed: int, rounds, targets: Target, dtype=np.float
 
 def scenes(world: WorldSpec, seed: int, rounds, targets: Target, dtype=np.float64) -> Scene:
     """The lanes' ``Scene`` of each round (numpy leaves, leading axis ``R``): the
-    scenario's targets at t = 0, their ``motions``, ``world.period`` and
-    ``world.lookahead``."""
+    scenario's targets at t = 0, their ``motions``, ``world.period``,
+    ``world.lookahead`` and the servicer's mass model (``servicer.Servicer``: read only
+    with a free base)."""
     n = len(np.asarray(rounds))
+    full = lambda x: np.full(n, x, dtype)  # noqa: E731
     return Scene(target=targets, motion=motions(world, seed, rounds, targets, dtype),
-                 period=np.full(n, world.period, dtype),
-                 lookahead=np.full(n, world.lookahead, dtype))
+                 period=full(world.period), lookahead=full(world.lookahead),
+                 servicer=Servicer(density=full(world.link_density), wall=full(world.link_wall),
+                                   mass_ratio=full(world.mass_ratio),
+                                   base_size=full(world.base_size)))

@@ -76,6 +76,9 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
             time_to_encircle=np.where(success, 0.1 * steps, np.nan),
             held=success & blocked & ~collided,
             relative_speed=extra.uniform(0.0, 0.1, n_rounds),
+            base_attitude_change=np.zeros(n_rounds), base_displacement=np.zeros(n_rounds),
+            momentum_residual=np.zeros(n_rounds),
+            max_cable_speed=extra.uniform(0.0, 0.01, n_rounds),
             q=q_final)
         rows.append(results.outcome_rows(seed, name, ts, out, robot.n_segments))
         for r in traj_rounds:
@@ -90,7 +93,10 @@ def write_results(folder: Path, variants=("paper_best/with_posture", "without_po
                 f_atto=rng.uniform(0, 2, n + 1), f_rep=rng.uniform(0, 2, n + 1),
                 time=0.1 * np.arange(n + 1),
                 centre=np.tile(np.asarray(ts.targets.centre)[r], (n + 1, 1)),
-                axis=np.tile(np.asarray(ts.targets.axis)[r], (n + 1, 1)))
+                axis=np.tile(np.asarray(ts.targets.axis)[r], (n + 1, 1)),
+                base_position=np.zeros((n + 1, 3)),
+                base_quaternion=np.tile([1.0, 0.0, 0.0, 0.0], (n + 1, 1)),
+                cables=np.full((n + 1, robot.n_segments, 3), robot.disk_spacing))
             trajs.append(results.trajectory_rows(name, r, rec, "unused", robot.n_segments))
     runs = pd.concat(rows, ignore_index=True)
     meta = results.describe(resolved)

@@ -93,7 +93,7 @@ def _options_model() -> type[BaseModel]:
     are computed."""
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(Options):
-        if f.name in ("n_grasp", "hold_steps"):
+        if f.name in ("n_grasp", "hold_steps", "base"):
             continue
         if f.name in CHOICES:
             fields[f.name] = (Optional[Literal[CHOICES[f.name]]], None)  # type: ignore[valid-type]
@@ -109,7 +109,7 @@ def _params_model() -> type[BaseModel]:
     for f in dataclasses.fields(Params):
         if f.name.startswith("k_") or f.name == "hold_margin":
             tp = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-        elif f.name == "max_joint_step":
+        elif f.name in ("max_joint_step", "max_cable_speed"):
             tp = Annotated[float, Field(gt=0, allow_inf_nan=True)]
         else:
             tp = PosFloat
@@ -152,6 +152,12 @@ class World(Strict):
     range), its direction uniform on the sphere per round. ``density``: kg/m^3 of the
     solid cylinder (mass and momentum only). ``lookahead``: how far ahead (s) the
     planner's fields see the target (prediction, ours; 0: where it is now).
+
+    The servicer (ours; docs/MODEL.md "A free-floating servicer"): ``base``: ``fixed``
+    (the paper) or ``free`` (zero momentum: every move turns and shifts the base;
+    ``Options.base`` follows it). ``mass_ratio``: base mass over the arm's.
+    ``base_size``: side of the cubic base (m). ``link_density`` (kg/m^3) and
+    ``link_wall`` (m): the links' tube material and wall (the arm's mass model).
     """
 
     period: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] = 0.1
@@ -161,6 +167,11 @@ class World(Strict):
     drift_speed: _rate(MAX_DRIFT_SPEED) = 0.0  # type: ignore[valid-type]
     density: Annotated[float, Field(gt=0, le=1e5, allow_inf_nan=False)] = 2700.0
     lookahead: Annotated[float, Field(ge=0, le=60, allow_inf_nan=False)] = 0.0
+    base: Literal["fixed", "free"] = "fixed"
+    mass_ratio: Annotated[float, Field(ge=0.1, le=1e6, allow_inf_nan=False)] = 20.0
+    base_size: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] = 1.0
+    link_density: Annotated[float, Field(gt=0, le=1e5, allow_inf_nan=False)] = 2700.0
+    link_wall: Annotated[float, Field(gt=0, le=0.035, allow_inf_nan=False)] = 0.003
 
 
 def _world_overrides() -> type[BaseModel]:
@@ -296,7 +307,9 @@ class Config(Strict):
 _SPECIAL_KEYS = {("options", "n_grasp"):
                  "not settable: n_grasp is computed with grasping.n_grasp(robot, scenario.r_tar)",
                  ("options", "hold_steps"):
-                 "not settable: hold_steps is computed from world.hold / world.period"}
+                 "not settable: hold_steps is computed from world.hold / world.period",
+                 ("options", "base"):
+                 "not settable: options.base is computed from world.base (fixed or free)"}
 
 
 def validate_data(data: dict, model: type[Config] = Config) -> Config:

@@ -31,8 +31,12 @@ from jaxcr.robot import Robot
 #: Fields added after result folders existed, with the value that means "as before":
 #: ``ResolvedVariant.to_dict`` leaves a field out at that value (so the digests and the
 #: metadata of runs from before it stay as they were), and ``results.reader`` puts it back.
-LATER_DEFAULTS: dict[str, dict[str, Any]] = {"options": {"hold_steps": 0},
-                                             "params": {"hold_margin": 0.0}}
+LATER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "options": {"hold_steps": 0, "base": "fixed", "reaction": "ignore", "base_substeps": 4},
+    "params": {"hold_margin": 0.0, "k_attitude": 0.0, "max_cable_speed": math.inf},
+    "world": {"base": "fixed", "mass_ratio": 20.0, "base_size": 1.0, "link_density": 2700.0,
+              "link_wall": 0.003},
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +65,8 @@ class ResolvedVariant:
         from before they existed keep their digest (``results.reader`` fills them back)."""
         parts = {"options": _plain(dataclasses.asdict(self.options)),
                  "params": _plain(dataclasses.asdict(self.params))}
-        for part, fields in LATER_DEFAULTS.items():
-            for key, value in fields.items():
+        for part in ("options", "params"):
+            for key, value in LATER_DEFAULTS[part].items():
                 if parts[part][key] == value:
                     del parts[part][key]
         out = {
@@ -73,8 +77,14 @@ class ResolvedVariant:
             "c0": [float(q) for q in self.c0],
         }
         if self.world != World():
-            out["world"] = self.world.model_dump(mode="json")
+            out["world"] = _world_dump(self.world.model_dump(mode="json"))
         return out
+
+
+def _world_dump(world: dict) -> dict:
+    """``world`` without the ``LATER_DEFAULTS`` world fields at their values."""
+    return {k: v for k, v in world.items()
+            if not (k in LATER_DEFAULTS["world"] and LATER_DEFAULTS["world"][k] == v)}
 
 
 def _plain(d: Any) -> Any:
@@ -283,6 +293,7 @@ def _variants(config: Config, robot: Robot, n_grasp: int) -> tuple[ResolvedVaria
         opts["n_grasp"] = n_grasp
         world = _world(config, i)
         opts["hold_steps"] = hold_steps(world)
+        opts["base"] = world.base
         out.append(ResolvedVariant(v.name, robot, Options(**opts), Params(**pars),
                                    variant_c0(config, i), world))
     return tuple(out)
@@ -325,6 +336,10 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
     if all(not v.world.model_dump(exclude_none=True) for v in config.variants):
         exclude["variants"] = {"__all__": {"world"}}
     dump = config.model_dump(mode="python", exclude=exclude)
+    for world in [dump.get("world")] + [v.get("world") for v in dump.get("variants", [])]:
+        for key, value in LATER_DEFAULTS["world"].items():  # as before they existed
+            if world is not None and world.get(key, value) in (value, None):
+                world.pop(key, None)
     for params in [dump["params"]] + [v["params"] for v in dump["variants"]]:
         for key in LATER_DEFAULTS["params"]:  # unset later fields: as before they existed
             if params.get(key, 0) is None:

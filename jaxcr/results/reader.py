@@ -68,9 +68,9 @@ def variants_from_metadata(meta: dict, where: str = "metadata",
         if not isinstance(c0, (list, tuple)) or not all(isinstance(q, (int, float)) for q in c0):
             raise ResultsError(f"{here}: no 'c0' list of joint angles")
         parts = {k: v.get(k) for k in ("options", "params")}
-        for part, fields in LATER_DEFAULTS.items():  # ResolvedVariant.to_dict leaves them out
+        for part in ("options", "params"):  # ResolvedVariant.to_dict leaves them out
             if isinstance(parts[part], dict):
-                parts[part] = {**fields, **parts[part]}
+                parts[part] = {**LATER_DEFAULTS[part], **parts[part]}
         try:  # a hovering world is left out too
             world = World.model_validate(v.get("world", {}))
         except ValidationError as exc:

@@ -72,6 +72,9 @@ rejected_draws    int    target draws rejected because they overlapped the arm a
 tumble_rate       float  the target's tumble (precession) rate w_p (deg/s; world.tumble_rate; 0:
                          it does not turn)
 drift_speed       float  the speed of the target's centre (m/s; world.drift_speed)
+base              str    the servicer's base: fixed (the paper) or free (zero momentum;
+                         world.base)
+mass_ratio        float  base mass over the arm's (world.mass_ratio; inf: a fixed base)
 success           bool   the stop test stopped the plan: the paper's ||P_A P_E|| < 2 r_tar (eq.
                          24), or with stop_test=encircled the encircled test (ours)
 collision_free    bool   success and not collided: the whole swept path clear of the solid
@@ -117,6 +120,11 @@ exit_clearance    float  smallest clearance after the plan first was clear of th
                          target (m; inf: never clear; >= 0: never re-entered)
 backtracks        int    step halvings taken by step_control backtrack/slide
 stalls            int    planning steps in which no candidate step was accepted
+base_attitude_change float the angle the base has turned by at the end (deg; 0: fixed base)
+base_displacement float  how far the arm's mount point has moved at the end (m)
+momentum_residual float  momentum the last move's base twist leaves, over the momentum of
+                         the same joint rates with the base held (0: fixed base)
+max_cable_speed   float  the largest driving-cable speed of any move (m/s; eq. 4-6)
 step              int    trajectory row k: the configuration after k eq. (35) updates
 gap               float  ||P_A P_E|| at this configuration (m)
 clearance         float  link-to-target clearance at this configuration (m)
@@ -129,6 +137,13 @@ axis_x            float  the target's unit axis at the row's time, x (as the sce
                          before the sign option)
 axis_y            float  as axis_x, y
 axis_z            float  as axis_x, z
+base_x            float  the arm's mount point in the inertial frame at this row, x (m)
+base_y            float  as base_x, y
+base_z            float  as base_x, z
+base_qw           float  the base's attitude at this row, unit quaternion w (>= 0)
+base_qx           float  as base_qw, x
+base_qy           float  as base_qw, y
+base_qz           float  as base_qw, z
 """
 
 
@@ -149,15 +164,17 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = _parse_columns(_COLUMN_TABLE)
 #: The column order of each table; ``"q"`` stands for ``q_columns(S)``.
 RUN_LAYOUT = ("variant", "round", "seed", "label", "target_x", "target_y", "target_z",
               "axis_angle", "r_tar", "target_length", "rejected_draws", "tumble_rate",
-              "drift_speed", "success", "collision_free", "encircled", "held", "status",
+              "drift_speed", "base", "mass_ratio", "success", "collision_free", "encircled", "held", "status",
               "steps", "time_to_encircle", "axis_error", "final_gap",
               "min_clearance", "swept_clearance", "self_clearance", "collided", "hit_limit",
               "max_dq", "enveloping_angle", "enclosed", "plane_offset", "opening", "blocked",
               "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls",
-              "relative_speed", "q")
+              "relative_speed", "base_attitude_change", "base_displacement",
+              "momentum_residual", "max_cable_speed", "q")
 TRAJECTORY_LAYOUT = ("variant", "round", "step", "q", "status", "gap", "clearance", "f_rot",
                      "f_attp", "f_atto", "f_rep", "time", "target_x", "target_y", "target_z",
-                     "axis_x", "axis_y", "axis_z")
+                     "axis_x", "axis_y", "axis_z", "base_x", "base_y", "base_z", "base_qw",
+                     "base_qx", "base_qy", "base_qz", "cables", "cable_rates")
 
 
 def q_columns(n_segments: int) -> list[str]:
@@ -165,11 +182,25 @@ def q_columns(n_segments: int) -> list[str]:
     return [f"q_{s}{ax}" for s in range(1, n_segments + 1) for ax in "xy"]
 
 
+def cable_columns(n_segments: int, rate: bool = False) -> list[str]:
+    """``cable_1_1, ..., cable_S_3`` (segment j, cable k; eq. 4-6 lengths, m) or, with
+    ``rate``, ``cable_rate_1_1, ...`` (m/s)."""
+    head = "cable_rate" if rate else "cable"
+    return [f"{head}_{j}_{k}" for j in range(1, n_segments + 1) for k in range(1, 4)]
+
+
 def _columns(layout: Sequence[str], n_segments: int) -> tuple[Column, ...]:
     out = []
     for name in layout:
         if name == "q":
             out += [Column(c, "float", "configuration (rad)") for c in q_columns(n_segments)]
+        elif name == "cables":
+            out += [Column(c, "float", "driving-cable length of segment j, cable k (m; eq. 4-6)")
+                    for c in cable_columns(n_segments)]
+        elif name == "cable_rates":
+            out += [Column(c, "float", "the cable's speed over the move from this row to the "
+                           "next (m/s; 0 on the last row)")
+                    for c in cable_columns(n_segments, rate=True)]
         else:
             out.append(Column(name, *COLUMN_DOCS[name]))
     return tuple(out)
@@ -212,10 +243,12 @@ def _frame(columns: Sequence[Column], values: dict[str, Any], n: int) -> pd.Data
 
 
 def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outcome,
-                 n_segments: int, motion: Motion | None = None) -> pd.DataFrame:
+                 n_segments: int, motion: Motion | None = None,
+                 mass_ratio: float = math.inf) -> pd.DataFrame:
     """The ``runs.parquet`` rows of one variant over the rounds of ``ts`` (``out``:
     numpy ``Outcome`` arrays of the same rounds; ``motion``: the variant's ``Motion`` of
-    those rounds, leaves ``(R, ...)``, ``None``: the target hovers). The outcome
+    those rounds, leaves ``(R, ...)``, ``None``: the target hovers; ``mass_ratio``: the
+    free base's, ``inf`` for a fixed base). The outcome
     ``encircled`` is the planner's (``metrics.encircled``), copied, not decided again."""
     centre = np.asarray(ts.targets.centre, np.float64)
     success = np.asarray(out.success, bool)
@@ -233,6 +266,10 @@ def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outco
             np.asarray(motion.velocity, np.float64), axis=-1),
         "held": out.held, "time_to_encircle": out.time_to_encircle,
         "relative_speed": out.relative_speed,
+        "base": "fixed" if math.isinf(mass_ratio) else "free", "mass_ratio": mass_ratio,
+        "base_attitude_change": out.base_attitude_change,
+        "base_displacement": out.base_displacement,
+        "momentum_residual": out.momentum_residual, "max_cable_speed": out.max_cable_speed,
         "success": success, "collision_free": success & ~np.asarray(out.collided, bool),
         "encircled": out.encircled,
         "status": [pl.STATUS_NAMES[int(s)] for s in out.status],
@@ -275,6 +312,17 @@ def trajectory_rows(variant: str, round_: int, traj: pl.Trajectory, final_status
     for k, field in (("target", "centre"), ("axis", "axis")):
         a = np.asarray(getattr(traj, field)[:end], np.float64)
         values.update({f"{k}_{c}": a[:, j] for j, c in enumerate("xyz")})
+    pos = np.asarray(traj.base_position[:end], np.float64)
+    quat = np.asarray(traj.base_quaternion[:end], np.float64)
+    values.update({f"base_{c}": pos[:, j] for j, c in enumerate("xyz")})
+    values.update({f"base_q{c}": quat[:, j] for j, c in enumerate("wxyz")})
+    cables = np.asarray(traj.cables[:end], np.float64).reshape(end, -1)
+    time = values["time"]
+    rates = np.zeros_like(cables)
+    if end > 1:
+        rates[:-1] = np.diff(cables, axis=0) / np.diff(time)[:, None]
+    values.update(dict(zip(cable_columns(n_segments), cables.T)))
+    values.update(dict(zip(cable_columns(n_segments, rate=True), rates.T)))
     return _frame(trajectory_columns(n_segments), values, end)
 
 
