@@ -18,7 +18,8 @@ variant of a result folder):
   both ends included; each link is a tube of radius ``r_CR``;
 * a point ``p``'s penetration ``max(0, r_CR - sdf(p))``, ``sdf`` the signed distance to
   the *solid* finite cylinder (centre ``O_tar``, unit axis, radius ``r_tar``, length
-  ``L``; negative inside) posed where the target is at that configuration's time; a
+  ``L``; negative inside) posed where the target is at that configuration's time (with
+  a free-floating base: as the arm's mount frame, where the base then is, sees it); a
   plan's dense penetration is the max over all of the above.
 
 **The target's pose.** Planning step ``k`` is at ``t_k = k T`` (``T``:
@@ -46,6 +47,44 @@ printed per variant as the "target interpolation error" (a bound, from the run's
 ``tumble_rate``, ``world.period`` and ``world.nutation``). An axis turning more than 90
 deg per period is refused (the recorded poses no longer fix the arc).
 
+**A free-floating base** (runs.parquet ``base == "free"``, ``mass_ratio``). The arm's
+kinematics (``q``, the backbone) is in its mount frame, the target's columns are in the
+inertial frame, and a free base moves the mount frame: trajectories.parquet records its
+pose per configuration (``BASE_COLUMNS``: the origin ``base_x/y/z`` and the attitude
+``base_qw/qx/qy/qz``, a unit quaternion, ``w >= 0``; point ``p`` of the mount frame is at
+``R p + p_0``). At every sub-step the target is put in the mount frame where the base
+then is, ``c' = R^T (c - p_0)``, ``a' = R^T a`` (a rigid motion keeps every distance),
+and checked against the backbone as above. Between recorded configurations the base's
+pose is interpolated like the target's (``interpolate_base``): sub-step ``s`` of move
+``k`` has the origin ``p_k + s (p_{k+1} - p_k)`` and the attitude
+``quaternion_slerp(q_k, q_{k+1}, s)`` (a constant rate about one axis, on the shorter
+arc). A fixed base records the identity (0 and (1, 0, 0, 0)) on every row, and a
+trajectory without the base columns (an older file) is read as one: both skip the
+transform and give a fixed base's numbers bit for bit. Error: the model's base
+(``jaxcr.servicer.path``: its attitude integrated in ``Options.base_substeps`` midpoint
+steps per period, its end poses the recorded ones; not independent, like a moving
+target's poses) turns at the rate ``w(s) = J(q(s)) dq`` of the joints' straight line,
+which changes over the period because ``J`` depends on ``q``; the slerp turns at the
+mean rate. To first order the attitude then misses by ``|int_0^s (w - mean w) ds'|``,
+1/8 of the rate's change over the period (mid-period) for a linear change: O(|dq|^2)
+per period, second order in the per-period motion (about the period's turn times the
+step ``|dq|`` times ``J``'s sensitivity to ``q``) -- *not* bounded by the net turn
+alone (a rate that reverses within a period turns little and still deviates). The
+origin's linear interpolation misses by the same order (mostly that attitude error
+times the lever to the system's still centre of mass). Measured against
+``servicer.path`` with 64 midpoint steps over 300 random moves (``q`` uniform in +-0.6
+rad, the largest joint step 0.03 rad, the planner's usual ``max_dq``): at mass ratio 20
+the base turns <= 1.6 deg per period (median 0.33 deg), the slerp's attitude deviates
+<= 2.9e-4 rad (median 4e-5 rad; <= 0.11 of the period's turn) and a backbone point (up
+to 1.56 m from the mount) lies <= 0.48 mm (median 0.06 mm) from the model's; halving
+the step quarters it (0.015 rad: <= 0.10 mm; 0.01 rad: <= 0.04 mm); mass ratio 5: <=
+0.95 mm, mass ratio 100: <= 0.13 mm, at 0.03 rad. These are measurements, not a bound
+the recorded poses give: per variant the script prints the largest per-period turn
+(``base_turns``), and against the 1 mm tolerance the error matters only for light
+bases and full-size steps. The base's own body (the cube the arm is mounted on) is not
+checked for contact, neither with the target nor with the arm: only the arm's backbone
+tubes against the target.
+
 "Reported collision-free" is each of the runs.parquet flags that exist:
 ``collision_free`` and ``swept_clearance >= 0``; a plan claimed by either is held to
 the claim. "Reported colliding" (for the conservatism count) is ``collided`` or
@@ -58,10 +97,13 @@ informational, not part of the exit status).
 
 Independence: the physics here -- forward kinematics of the Hooke-joint chain (each
 segment ``Tz(h0) R Tz(h1) R Tz(h2) R Tz(h3)``, ``R = Rx(qx) Ry(qy)`` post-multiplied,
-base frame = identity, robot along +z at q = 0), the backbone sampling, the
-interpolation of the target's pose and the solid-cylinder signed distance -- is plain
+in the mount frame, robot along +z at q = 0), the backbone sampling, the
+interpolation of the target's and the base's poses (quaternions included), the change
+to the mount frame and the solid-cylinder signed distance -- is plain
 numpy written from the model's description and uses none of ``jaxcr.kinematics``,
-``jaxcr.contact``, ``jaxcr.target``, ``jaxcr.metrics`` or ``jaxcr.motion``. The target's
+``jaxcr.contact``, ``jaxcr.target``, ``jaxcr.metrics``, ``jaxcr.motion`` or
+``jaxcr.servicer``. A free base's poses at the step times are jaxcr's, as the
+re-planned trajectory records them (``jaxcr.servicer.path``, zero momentum). The target's
 geometry is read from runs.parquet's columns and the robot's numbers (link lengths,
 segment count, ``r_CR``) from the run's metadata. A moving target's poses at the step
 times are *not* independent: they are jaxcr's, as the re-planned trajectory records
@@ -278,9 +320,76 @@ def slerp_error(nutation: float, turn: float, n: int = 201) -> float:
     return float(np.max(np.linalg.norm(slerp(a0, a1, s) - cone(s * turn), axis=-1)))
 
 
+def quaternion_matrix(quat: np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` the rotation of the quaternion ``(w, x, y, z)`` (``(..., 4)``,
+    normalised first): ``R v = quat v quat*``."""
+    quat = np.asarray(quat, np.float64)
+    w, x, y, z = np.moveaxis(quat / np.linalg.norm(quat, axis=-1, keepdims=True), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def quaternion_slerp(a: np.ndarray, b: np.ndarray, s) -> np.ndarray:
+    """``(..., 4)`` the unit quaternion at fraction ``s`` (``(...)``) of the way from
+    ``a`` to ``b`` (``(..., 4)``, ``(w, x, y, z)``, broadcasting) on the shorter arc:
+    ``b`` is negated where ``a . b < 0`` (``q`` and ``-q`` are one rotation; with ``w >=
+    0`` recorded, two close attitudes near ``w = 0`` may come with opposite signs), then
+    ``(sin((1 - s) omega) a + sin(s omega) b) / sin(omega)``, ``omega`` the angle
+    between them (half the angle of the rotation from ``a`` to ``b``); the rotation
+    turns at a constant rate about one fixed axis from ``a`` to ``b``. ``(1 - s) a + s
+    b`` (renormalised) where ``omega < 1e-9``."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(dot < 0, -b, b)
+    dot = np.abs(dot)
+    s = np.asarray(s, np.float64)[..., None]
+    omega = np.arctan2(np.linalg.norm(b - dot * a, axis=-1, keepdims=True), dot)
+    tiny = omega < 1e-9
+    sin_omega = np.where(tiny, 1.0, np.sin(omega))
+    wa = np.where(tiny, 1.0 - s, np.sin((1.0 - s) * omega) / sin_omega)
+    wb = np.where(tiny, s, np.sin(s * omega) / sin_omega)
+    out = wa * a + wb * b
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def base_turns(base: np.ndarray) -> np.ndarray:
+    """``(T - 1,)`` the angle (rad) the base's attitude turns by over each recorded
+    period (``base``: ``(T, 7)`` ``BASE_COLUMNS``): ``2 atan2(|v|, |w|)`` of the relative
+    quaternion ``conj(q_k) q_{k+1}``, i.e. twice the angle between the two."""
+    quat = np.asarray(base, np.float64)[:, 3:]
+    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+    a, b = quat[:-1], quat[1:]
+    w = np.sum(a * b, axis=-1)  # conj(a) b = (a . b, a_w b_v - b_w a_v - a_v x b_v)
+    v = a[:, :1] * b[:, 1:] - b[:, :1] * a[:, 1:] - np.cross(a[:, 1:], b[:, 1:])
+    return 2 * np.arctan2(np.linalg.norm(v, axis=-1), np.abs(w))
+
+
+def interpolate_base(base: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``((T - 1) K + 1, 3)`` and ``((T - 1) K + 1, 3, 3)``: the mount frame's origin and
+    axes (inertial frame) at every configuration of ``interpolate(path, K)`` from the
+    ``(T, 7)`` recorded base poses (``BASE_COLUMNS``: origin, quaternion ``(w, x, y,
+    z)``; one per recorded configuration): sub-step ``s = i / K`` of move ``k`` at the
+    same fraction of the period, the origin ``p_k + s (p_{k+1} - p_k)`` and the attitude
+    ``quaternion_slerp(q_k, q_{k+1}, s)`` (its error: the module docstring)."""
+    base = np.asarray(base, np.float64)
+    pos, quat = base[:, :3], base[:, 3:]
+    if len(base) == 1:
+        return pos, quaternion_matrix(quat)
+    s = np.arange(substeps) / substeps
+    p = pos[:-1, None, :] + s[None, :, None] * (pos[1:] - pos[:-1])[:, None, :]
+    qt = quaternion_slerp(quat[:-1, None, :], quat[1:, None, :], s[None, :])
+    return (np.concatenate([p.reshape(-1, 3), pos[-1:]]),
+            quaternion_matrix(np.concatenate([qt.reshape(-1, 4), quat[-1:]])))
+
+
 def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: float,
                     length: float, substeps: int = 10, spacing: float = 0.002,
-                    chunk: int = 2048) -> tuple[float, int]:
+                    chunk: int = 2048, base: np.ndarray | None = None) -> tuple[float, int]:
     """The smallest tube-surface-to-solid-cylinder clearance (m; ``min sdf - r_CR`` over
     every sample point of the dense path, < 0: penetration) and the index of the
     recorded move where it happens (``k``: between ``q_k`` and ``q_{k+1}``; the last
@@ -288,7 +397,14 @@ def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: floa
 
     ``centre``, ``axis``: ``(3,)`` a target that stands still, or ``(T, 3)`` (``T =
     len(path)``) its pose at each recorded configuration, interpolated between them
-    like the path (``interpolate_poses``): the moving target."""
+    like the path (``interpolate_poses``): the moving target. Both in the inertial frame.
+
+    ``base``: ``None`` (a fixed base: the mount frame is the inertial frame; the code of
+    the fixed base, unchanged) or ``(T, 7)`` the mount frame's pose at each recorded
+    configuration (``BASE_COLUMNS``), interpolated like the path
+    (``interpolate_base``): at every configuration the target is put in the mount frame
+    where the base then is, ``c' = R^T (c - p_0)``, ``a' = R^T a``, where the backbone
+    (``backbone``, mount frame) is."""
     qs = interpolate(path, substeps)
     moving = np.ndim(centre) == 2 or np.ndim(axis) == 2
     if moving:
@@ -296,6 +412,17 @@ def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: floa
         centre = np.broadcast_to(np.asarray(centre, np.float64), (n, 3))
         axis = np.broadcast_to(np.asarray(axis, np.float64), (n, 3))
         centres, axes = interpolate_poses(centre, axis, substeps)
+    if base is not None:  # a free base: the target in the mount frame at every configuration
+        base = np.asarray(base, np.float64)
+        if base.shape != (len(np.asarray(path)), 7):
+            raise ValueError(f"base: expected ({len(np.asarray(path))}, 7), got {base.shape}")
+        if not moving:
+            centres = np.broadcast_to(np.asarray(centre, np.float64), (len(qs), 3))
+            axes = np.broadcast_to(np.asarray(axis, np.float64), (len(qs), 3))
+        origin, rot = interpolate_base(base, substeps)
+        centres = np.einsum("nji,nj->ni", rot, centres - origin)  # R^T (c - p_0)
+        axes = np.einsum("nji,nj->ni", rot, axes)  # R^T a
+        moving = True
     first, frac = link_samples(geom.link_lengths, geom.n_segments, spacing)
     best, where = math.inf, 0
     for a in range(0, len(qs), chunk):
@@ -315,11 +442,11 @@ def dense_clearance(path: np.ndarray, geom: Geometry, centre, axis, radius: floa
 
 def dense_penetration(path: np.ndarray, geom: Geometry, centre, axis, radius: float,
                       length: float, substeps: int = 10, spacing: float = 0.002,
-                      chunk: int = 2048) -> tuple[float, int]:
+                      chunk: int = 2048, base: np.ndarray | None = None) -> tuple[float, int]:
     """The largest penetration ``max(0, r_CR - sdf)`` (m) over the dense path and the
     recorded move where it happens (``dense_clearance``; 0 when clear)."""
     c, where = dense_clearance(path, geom, centre, axis, radius, length, substeps, spacing,
-                               chunk)
+                               chunk, base)
     return max(0.0, -c), where
 
 
@@ -423,6 +550,31 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 POSE_COLUMNS = ("target_x", "target_y", "target_z", "axis_x", "axis_y", "axis_z")
 #: The largest turn of the target's axis per period (rad) the interpolation accepts.
 MAX_TURN = math.pi / 2
+#: trajectories.parquet's per-step pose of the arm's mount frame in the inertial frame:
+#: origin (m), unit quaternion ``(w, x, y, z)``, ``w >= 0`` (a fixed base: 0, (1, 0, 0, 0)).
+BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
+#: A fixed base's pose, ``BASE_COLUMNS``' values.
+IDENTITY_BASE = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+
+
+def base_poses(recorded: np.ndarray | None) -> np.ndarray | None:
+    """One plan's base poses for ``dense_clearance``: ``recorded``, ``(T, 7)`` its
+    trajectory's ``BASE_COLUMNS`` (``None``: not recorded, an older file), or ``None``
+    where it is ``None`` or every row is exactly ``IDENTITY_BASE`` (a fixed base: the
+    check of a fixed base, unchanged bit for bit). ``RuntimeError`` for a non-finite
+    pose or a quaternion whose norm is not 1 to 1e-6."""
+    if recorded is None:
+        return None
+    recorded = np.asarray(recorded, np.float64)
+    if not np.any(recorded != np.asarray(IDENTITY_BASE)):
+        return None
+    if not np.all(np.isfinite(recorded)):
+        raise RuntimeError("a recorded base pose is not finite")
+    norm = np.linalg.norm(recorded[:, 3:], axis=-1)
+    if not np.all(np.abs(norm - 1) <= 1e-6):
+        raise RuntimeError(f"a recorded base quaternion is not a unit one (norm "
+                           f"{norm[np.argmax(np.abs(norm - 1))]:.9g})")
+    return recorded
 
 
 def target_poses(row, recorded: np.ndarray | None, period: float, nutation_deg: float,
@@ -471,7 +623,9 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
     Every checked round is re-planned (``replan``), recorded or not: a recording made
     with other slots than the run's may differ from runs.parquet in the last bits. The
     target is posed per ``target_poses``: runs.parquet's when it hovers, the re-planned
-    trajectory's poses interpolated over each period when it moves.
+    trajectory's poses interpolated over each period when it moves; with a free base
+    (``base_poses``: the trajectory's ``BASE_COLUMNS`` not all the identity) it is
+    checked in the mount frame where the interpolated base is.
 
     Returns ``(per-plan frame, exit status)``; prints one line per variant on ``out``.
     Raises ``RuntimeError`` if a plan's path does not end in runs.parquet's final
@@ -498,12 +652,15 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
 
     traj = replan(res, rounds)
     has_poses = all(c in traj.columns for c in POSE_COLUMNS)
-    paths, poses = {}, {}
+    has_base = all(c in traj.columns for c in BASE_COLUMNS)
+    paths, poses, bases = {}, {}, {}
     for (v, r), g in traj.groupby(["variant", "round"], sort=False):
         g = g.sort_values("step")
         paths[(str(v), int(r))] = g[qcols].to_numpy(np.float64)
         if has_poses:
             poses[(str(v), int(r))] = g[list(POSE_COLUMNS)].to_numpy(np.float64)
+        if has_base:
+            bases[(str(v), int(r))] = g[list(BASE_COLUMNS)].to_numpy(np.float64)
             if "time" in g.columns and len(g) > 1:  # the records are one period apart
                 dt = np.diff(g["time"].to_numpy(np.float64))
                 period = float(res.variants[str(v)].world.period)
@@ -532,14 +689,23 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
         centre, axis, moving, pose_err = target_poses(
             row, poses.get(key), res.variants[key[0]].world.period,
             res.variants[key[0]].world.nutation, length)
+        try:
+            base = base_poses(bases.get(key))
+        except RuntimeError as exc:
+            raise RuntimeError(f"variant {key[0]!r} round {key[1]}: {exc}") from None
+        if base is not None and str(row.get("base", "free")) == "fixed":
+            raise RuntimeError(f"variant {key[0]!r} round {key[1]}: runs.parquet says the "
+                               "base is fixed, the re-planned trajectory moves it")
         clr, where = dense_clearance(path, geom, centre, axis, float(row["r_tar"]), length,
-                                     substeps, spacing)
+                                     substeps, spacing, base=base)
         pen = max(0.0, -clr)
+        turns = base_turns(base) if base is not None and len(base) > 1 else np.zeros(1)
         flag = lambda col, test=bool: bool(test(row[col])) if col in row else None  # noqa: E731
         rows.append({"variant": key[0], "round": key[1], "steps": int(row["steps"]),
                      "penetration": pen, "clearance": clr, "worst_step": where,
                      "moving": moving, "pose_error": pose_err,
                      "axis_turn": (_angle(axis[0], axis[-1]) if moving else 0.0),
+                     "free_base": base is not None, "base_turn": float(np.max(turns)),
                      "swept_clearance": (float(row["swept_clearance"])
                                          if "swept_clearance" in row else math.nan),
                      "collision_free": flag("collision_free"),
@@ -573,6 +739,9 @@ def check(folder: str | Path, n_rounds: int = 200, substeps: int = 10, spacing: 
         if d["moving"].any():
             parts.append(f"against a moving target {int(d['moving'].sum())} (target "
                          f"interpolation error <= {d['pose_error'].max() * 1e3:.2g} mm)")
+        if d["free_base"].any():
+            parts.append(f"on a moving base {int(d['free_base'].sum())} (base turns <= "
+                         f"{math.degrees(d['base_turn'].max()):.3g} deg per period)")
         for c in flags:
             label = "collision_free" if c == "collision_free" else "swept_clearance>=0"
             m = d[c].astype(bool).to_numpy()

@@ -281,3 +281,170 @@ engine: {{cpu_fma: false}}
     assert status == 0, text
     if df["swept_clearance"].notna().all():  # the bound covers the target's motion
         assert (df["clearance"] >= df["swept_clearance"] - 1e-6).all(), df
+
+
+# ------------------------------------------------------------------ the free-floating base
+
+
+def _qmul(a, b):
+    """The quaternion product ``a b`` (``(w, x, y, z)``)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    w = a[0] * b[0] - a[1:] @ b[1:]
+    return np.concatenate([[w], a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:])])
+
+
+def _qaxis(axis, angle):
+    u = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * u])
+
+
+def _rodrigues(axis, angle):
+    u = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+def test_base_interpolation_is_the_constant_rate_turn():
+    """``quaternion_matrix`` is the package's recorded convention (``servicer.quaternion``)
+    and Rodrigues'; the slerp of two attitudes one constant-rate turn apart is that turn
+    at every sub-step (the shorter arc whatever the recorded signs); the origin is
+    linear; ``base_turns`` is the turn."""
+    from jaxcr import servicer as sv
+
+    r0 = _rodrigues([0.3, -1.0, 0.4], 0.9)
+    np.testing.assert_allclose(dc.quaternion_matrix(np.asarray(sv.quaternion(r0))), r0,
+                               rtol=0, atol=1e-14)
+    u, rate, k = np.array([1.0, 2.0, -0.5]), 0.2, 10  # 0.2 rad per period about u
+    q0 = _qmul(_qaxis([0.3, -1.0, 0.4], 0.9), _qaxis([0, 0, 1], 0.4))
+    np.testing.assert_allclose(dc.quaternion_matrix(q0), r0 @ _rodrigues([0, 0, 1], 0.4),
+                               rtol=0, atol=1e-14)
+    quats = np.stack([_qmul(_qaxis(u, rate * j), q0) for j in range(3)])  # R(t) = Ru(wt) R0
+    quats[1] *= -1  # the same attitude, the other sign
+    pos = np.array([[0.0, 0.0, 0.0], [0.01, -0.02, 0.005], [0.03, 0.0, -0.01]])
+    origin, rot = dc.interpolate_base(np.concatenate([pos, quats], 1), k)
+    assert origin.shape == (2 * k + 1, 3) and rot.shape == (2 * k + 1, 3, 3)
+    s = np.arange(2 * k + 1) / k
+    want = [_rodrigues(u, rate * x) @ dc.quaternion_matrix(q0) for x in s]
+    np.testing.assert_allclose(rot, want, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(origin[k // 2], (pos[0] + pos[1]) / 2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(origin[k + 3], pos[1] + 0.3 * (pos[2] - pos[1]), atol=1e-15)
+    np.testing.assert_allclose(dc.base_turns(np.concatenate([pos, quats], 1)), [rate, rate],
+                               rtol=0, atol=1e-14)
+
+
+def _posed_target():
+    """A base pose ``(7,)`` and the inertial target ``(centre, axis, r, L)`` it turns
+    into a vertical cylinder beside the straight arm in the mount frame (its side 0.1 m
+    from the backbone, z in [0.4, 0.8] m) -- where the inertial target itself sits across
+    the straight arm at z = 0.8 m (the base ignored: deep inside)."""
+    quat = _qmul(_qaxis([1, 0, 0], -math.pi / 2), _qaxis([0, 0, 1], 0.7))  # R e_z = e_y
+    rot = dc.quaternion_matrix(quat)
+    np.testing.assert_allclose(rot @ [0, 0, 1], [0, 1, 0], atol=1e-15)
+    centre, local = np.array([0.0, 0.0, 0.8]), np.array([0.2, 0.0, 0.6])
+    origin = centre - rot @ local  # so that R^T (centre - origin) = local
+    return np.concatenate([origin, quat]), (centre, dc.axis_from_angle(0.0), 0.1, 0.4)
+
+
+def test_free_base_target_is_checked_in_the_mount_frame():
+    """The target as the moved base sees it: clear of the arm by 0.1 m - r_CR, where the
+    base ignored puts the arm through it; a turn of the base that crosses the arm through
+    a bar mid-period only is caught between the recorded (clear) configurations; a fixed
+    base's check is unchanged."""
+    robot = Robot()
+    geom = dc.Geometry(robot.link_lengths, robot.n_segments, robot.r_cr)
+    base, target = _posed_target()
+    path = np.zeros((2, robot.n_q))
+    poses = np.tile(base, (2, 1))
+    clr, _ = dc.dense_clearance(path, geom, *target, base=poses)
+    assert abs(clr - (0.1 - robot.r_cr)) < 1e-12
+    ignored, _ = dc.dense_clearance(path, geom, *target)
+    assert ignored < -0.09  # the arm through the inertial target
+    flipped = poses.copy()
+    flipped[1, 3:] *= -1  # the other sign of the same attitude: the same check
+    assert dc.dense_clearance(path, geom, *target, base=flipped)[0] == clr
+    # the base turns 40 deg about x over one period, the straight arm through a bar at
+    # z = 1.5 m (along x) at mid-period only: clear at both recorded configurations
+    sweep = np.array([[0, 0, 0, *_qaxis([1, 0, 0], -0.35)], [0, 0, 0, *_qaxis([1, 0, 0], 0.35)]])
+    bar = ([0.0, 0.0, 1.5], [1.0, 0.0, 0.0], 0.02, 0.2)
+    for j in range(2):
+        assert dc.dense_clearance(path[:1], geom, *bar, base=sweep[j:j + 1])[0] > 0.4
+    pen, where = dc.dense_penetration(path, geom, *bar, base=sweep)
+    assert pen > robot.r_cr + 0.015 and where == 0
+    # the same against the backbone taken to the inertial frame (the other way round)
+    origin, rot = dc.interpolate_base(sweep, 10)
+    first, frac = dc.link_samples(geom.link_lengths, geom.n_segments, 0.002)
+    v = dc.backbone(dc.interpolate(path, 10), geom.link_lengths, geom.n_segments)
+    pts = v[:, first] + frac[None, :, None] * (v[:, first + 1] - v[:, first])
+    pts = np.einsum("nij,npj->npi", rot, pts) + origin[:, None]
+    want = dc.solid_cylinder_sdf(pts, *bar).min() - robot.r_cr
+    assert abs(dc.dense_clearance(path, geom, *bar, base=sweep)[0] - want) < 1e-12
+    # the identity (a fixed base) and no base columns: both no base, the fixed check
+    identity = np.tile(dc.IDENTITY_BASE, (2, 1))
+    assert dc.base_poses(identity) is None and dc.base_poses(None) is None
+    assert np.array_equal(dc.base_poses(poses), poses)
+    # the identity given anyway takes the moving path: the same clearance to rounding
+    assert abs(dc.dense_clearance(path, geom, *target, base=identity)[0] - ignored) < 1e-12
+
+
+def _synthetic_run(monkeypatch, traj_base, runs_base="free"):
+    """A tiny hand-built result (one variant, one round, one step of the straight arm,
+    the hovering target of ``_posed_target``) fed to ``dc.check`` in place of
+    ``results.load`` and the re-plan: ``traj_base`` the trajectory's ``BASE_COLUMNS``
+    (``(2, 7)``) or ``None`` (no base columns, an older file)."""
+    import types
+
+    import pandas as pd
+
+    from jaxcr import results
+
+    robot = Robot()
+    qcols = results.q_columns(robot.n_segments)
+    (centre, axis, r, length) = _posed_target()[1]
+    run = {"variant": "v", "round": 0, "target_x": centre[0], "target_y": centre[1],
+           "target_z": centre[2], "axis_angle": 0.0, "r_tar": r, "target_length": length,
+           "tumble_rate": 0.0, "steps": 1, "collision_free": True, "collided": False,
+           "swept_clearance": 0.0, "start_clearance": 0.05, "base": runs_base,
+           "mass_ratio": 20.0 if runs_base == "free" else math.inf}
+    run.update({c: 0.0 for c in qcols})
+    traj = pd.DataFrame({"variant": "v", "round": 0, "step": [0, 1], "time": [0.0, 0.1],
+                         **{c: 0.0 for c in qcols},
+                         **dict(zip(dc.POSE_COLUMNS, np.concatenate([centre, axis])))})
+    if traj_base is not None:
+        for j, c in enumerate(dc.BASE_COLUMNS):
+            traj[c] = np.asarray(traj_base, float)[:, j]
+    world = types.SimpleNamespace(period=0.1, nutation=90.0)
+    res = types.SimpleNamespace(
+        robot=robot, runs=pd.DataFrame([run]), names=["v"],
+        variants={"v": types.SimpleNamespace(world=world)},
+        config=types.SimpleNamespace(scenario=types.SimpleNamespace(target_length=length)))
+    monkeypatch.setattr(results, "load", lambda folder: res)
+    monkeypatch.setattr(dc, "replan", lambda res_, rounds: traj)
+    import io
+
+    out = io.StringIO()
+    df, status = dc.check("synthetic", n_rounds=1, out=out)
+    return df, status, out.getvalue()
+
+
+def test_check_free_base_from_trajectory_columns(monkeypatch):
+    """``check`` reads the base's pose from the trajectory: the plan is clear (0.1 m -
+    r_CR) in the mount frame, and the same rows without the base columns put the arm
+    through the target (the assertion a check that ignores the base fails); identity
+    base columns give exactly what no base columns give; a base that moves under a run
+    that says ``fixed`` is refused."""
+    r_cr = Robot().r_cr
+    base = _posed_target()[0]
+    df, status, text = _synthetic_run(monkeypatch, np.tile(base, (2, 1)))
+    assert status == 0 and bool(df["free_base"].iloc[0]), text
+    assert abs(df["clearance"].iloc[0] - (0.1 - r_cr)) < 1e-12 and df["penetration"].iloc[0] == 0
+    assert "on a moving base 1 (base turns <= 0 deg per period)" in text, text
+    none, status_none, _ = _synthetic_run(monkeypatch, None, runs_base="fixed")
+    assert status_none == 1 and none["penetration"].iloc[0] > 0.09  # ignored: inside
+    ident, status_ident, text_ident = _synthetic_run(
+        monkeypatch, np.tile(dc.IDENTITY_BASE, (2, 1)), runs_base="fixed")
+    assert status_ident == status_none and not ident["free_base"].any()
+    assert "moving base" not in text_ident
+    cols = ["clearance", "penetration", "worst_step", "free_base", "base_turn"]
+    assert ident[cols].equals(none[cols])  # bit for bit
+    with pytest.raises(RuntimeError, match="fixed"):
+        _synthetic_run(monkeypatch, np.tile(base, (2, 1)), runs_base="fixed")

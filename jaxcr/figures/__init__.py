@@ -16,6 +16,12 @@ Figure index (paper numbering), one module per family:
     rate, or the drift speed where only that varies; one line per family (the variant
     name without its ``rate_<x>``, ``drift_<x>`` parts). ``make_all`` writes it where the
     rounds hold more than one tumble rate or drift speed.
+  * ``floating.fig_floating`` (ours): a free-floating servicer, the encircled rate (95 %
+    Wilson intervals; ``held`` where the runs have a hold or a moving target) and the
+    base's attitude change (median, 95th percentile, the 2 deg goal) against the
+    base-to-arm mass ratio; one line per reaction mode (the variant name before
+    ``_ratio_``), a fixed base as a reference line. ``make_all`` writes it where some
+    rounds have a free base (``floating_varies``).
   * ``animation.animate_plan``: a GIF of one recorded plan (``make_all(animate=True)``);
     it and ``fig_motion`` draw a moving target where it is at each step.
 
@@ -30,6 +36,7 @@ from jaxcr import results, scenarios
 from jaxcr.figures.animation import animate_plan
 from jaxcr.figures.draw import VIEW, backbone_points, safe_name, save, segment_slices
 from jaxcr.figures.field_maps import field_grid, fig_fields
+from jaxcr.figures.floating import fig_floating, floating_varies
 from jaxcr.figures.motion import MAX_MOTION_ROUNDS, fig_motion, motion_stem
 from jaxcr.figures.outcomes import (OUTCOME_COLORS, fig_outcomes, outcome_category,
                                    outcome_classes)
@@ -41,7 +48,8 @@ __all__ = [
     "VIEW", "backbone_points", "safe_name", "save", "segment_slices", "field_grid",
     "fig_fields", "MAX_MOTION_ROUNDS", "fig_motion", "motion_stem", "OUTCOME_COLORS",
     "fig_outcomes", "outcome_category", "outcome_classes", "fig_table3", "fig_workspace",
-    "animate_plan", "fig_tumbling", "sweep_varies", "make_all",
+    "animate_plan", "fig_tumbling", "sweep_varies", "fig_floating", "floating_varies",
+    "make_all",
 ]
 
 
@@ -51,7 +59,9 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
 
     ``fig09_fields``, ``fig10_workspace_planar``, ``fig11_workspace_spatial``,
     ``table3``, ``outcomes``, ``tumbling`` where the rounds hold more than one tumble rate
-    or drift speed (``sweep_varies``; not for folders without those columns), and, when
+    or drift speed (``sweep_varies``; not for folders without those columns),
+    ``floating`` where some rounds have a free base (``floating_varies``: ``base ==
+    "free"``; not for folders without that column), and, when
     ``trajectories.parquet`` exists, ``fig_motion_<variant>_r<round>`` for the first
     ``MAX_MOTION_ROUNDS`` rounds of each variant, and with ``animate`` a GIF of each of
     them (``<stem>.gif``, ``animate_plan``; both draw a moving target where it is).
@@ -81,6 +91,8 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
                     pdf)
     if sweep_varies(runs):
         written += save(fig_tumbling(runs, title=name), out / "tumbling", pdf)
+    if floating_varies(runs):
+        written += save(fig_floating(runs, title=name), out / "floating", pdf)
     if res.trajectories is not None:
         traj = res.trajectories
         for name, v in res.variants.items():

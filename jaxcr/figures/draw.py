@@ -216,14 +216,36 @@ def draw_target_3d(ax, target, r_cr: float, gid: str | None = None) -> np.ndarra
 POSE_COLUMNS = ("target_x", "target_y", "target_z", "axis_x", "axis_y", "axis_z")
 
 
+#: Trajectory columns of the base's pose (mount point, unit quaternion w, x, y, z).
+BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
+
+
+def _in_mount_frame(pose: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """Target poses ``(T, 6)`` (inertial) as the arm's base at ``base (T, 7)`` sees them:
+    ``c' = R^T (c - p)``, ``a' = R^T a`` (the frame the backbone is drawn in)."""
+    w, x, y, z = base[:, 3], base[:, 4], base[:, 5], base[:, 6]
+    rot = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                    np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                    np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)],
+                   -2)
+    centre = np.einsum("tji,tj->ti", rot, pose[:, :3] - base[:, :3])
+    axis = np.einsum("tji,tj->ti", rot, pose[:, 3:])
+    return np.concatenate([centre, axis], -1)
+
+
 def moving_poses(traj) -> np.ndarray | None:
-    """The target's pose per trajectory row, ``(T, 6)`` (centre m, axis), where the rows
-    have ``POSE_COLUMNS``, all finite, and the pose changes over them; ``None`` otherwise
-    (a hovering target, or rows written before the pose was recorded: draw the static
-    target of the runs row)."""
+    """The target's pose per trajectory row, ``(T, 6)`` (centre m, axis), in the arm's
+    base frame, where the rows have ``POSE_COLUMNS``, all finite, and the pose changes
+    over them; ``None`` otherwise (a hovering target, or rows written before the pose was
+    recorded: draw the static target of the runs row). With a free base
+    (``BASE_COLUMNS`` that move) the target is posed as the moved base sees it."""
     if any(c not in traj for c in POSE_COLUMNS) or len(traj) == 0:
         return None
     pose = traj[list(POSE_COLUMNS)].to_numpy(dtype=np.float64)
+    if all(c in traj for c in BASE_COLUMNS):
+        base = traj[list(BASE_COLUMNS)].to_numpy(dtype=np.float64)
+        if np.isfinite(base).all() and not (base == [0, 0, 0, 1, 0, 0, 0]).all():
+            pose = _in_mount_frame(pose, base)
     if not np.isfinite(pose).all() or float(np.ptp(pose, axis=0).max()) <= 1e-12:
         return None
     return pose
