@@ -67,8 +67,8 @@ class Servicer:
 
     @classmethod
     def make(cls, density=DENSITY, wall=WALL, mass_ratio=MASS_RATIO, base_size=BASE_SIZE,
-             dtype=jnp.float64) -> "Servicer":
-        """A ``Servicer`` of scalar leaves of ``dtype``."""
+             dtype=None) -> "Servicer":
+        """A ``Servicer`` of scalar leaves of ``dtype`` (``None``: JAX's default float)."""
         f = lambda x: jnp.asarray(x, dtype)  # noqa: E731
         return cls(f(density), f(wall), f(mass_ratio), f(base_size))
 
@@ -86,8 +86,9 @@ class Pose:
     position: jnp.ndarray
 
     @classmethod
-    def identity(cls, dtype=jnp.float64) -> "Pose":
-        """The pose at the start: the mount frame is the inertial frame."""
+    def identity(cls, dtype=None) -> "Pose":
+        """The pose at the start: the mount frame is the inertial frame (``dtype``
+        ``None``: JAX's default float)."""
         return cls(jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype))
 
 
