@@ -2,9 +2,10 @@
 # free-floating servicer" and "Time, target motion and the hold"): Table 3's box of
 # targets, valid starts, each target in a flat spin at 0, 2 or 5 deg/s, a 5 s hold after
 # the stop test first holds (`held`), and the arm on a fixed base or on a free base of 20
-# times its mass, planned through the generalized Jacobian (reaction: aware), with and
-# without the base-attitude term. The planner settings are those of configs/tumbling.yaml.
+# times its mass, planned through the generalized Jacobian (reaction: aware). The
+# planner settings are those of configs/tumbling.yaml.
 # Run: python -m jaxcr.experiment configs/floating_tumbling.yaml
+#      python experiments/moving_table.py results/floating_tumbling
 #      python experiments/floating_table.py results/floating_tumbling
 name: floating_tumbling
 seed: 0
@@ -32,7 +33,4 @@ variants:
   - {name: aware_rate_0, options: {reaction: aware}, world: {base: free, tumble_rate: 0.0}}
   - {name: aware_rate_2, options: {reaction: aware}, world: {base: free, tumble_rate: 2.0}}
   - {name: aware_rate_5, options: {reaction: aware}, world: {base: free, tumble_rate: 5.0}}
-  - {name: attitude_rate_0, options: {reaction: aware}, params: {k_attitude: 1.0}, world: {base: free, tumble_rate: 0.0}}
-  - {name: attitude_rate_2, options: {reaction: aware}, params: {k_attitude: 1.0}, world: {base: free, tumble_rate: 2.0}}
-  - {name: attitude_rate_5, options: {reaction: aware}, params: {k_attitude: 1.0}, world: {base: free, tumble_rate: 5.0}}
 engine: {cpu_fma: false}

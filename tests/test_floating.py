@@ -46,8 +46,12 @@ def rolled(box):
     target = lane(box.targets, 1)
     scenes = _scenes(target, [1e6, 5.0])
     free = jax.jit(jax.vmap(lambda w: planner.rollout(ROBOT, C0, w, Params(), FREE)))(scenes)
-    fixed = jax.jit(lambda t: planner.rollout(ROBOT, C0, t, Params(), FIXED))(target)
+    fixed = ROLL_FIXED(target, Params())
     return target, jax.tree.map(np.asarray, free), jax.tree.map(np.asarray, fixed)
+
+
+#: One compiled fixed-base rollout for the tests here (params traced).
+ROLL_FIXED = jax.jit(lambda t, p: planner.rollout(ROBOT, C0, t, p, FIXED))
 
 
 def _pose(traj, lane_, k):
@@ -145,8 +149,7 @@ def test_the_cable_speed_limit_scales_the_step(rolled, box):
     fixed = rolled[2]
     speeds = np.abs(np.diff(fixed.cables, axis=0)).max(axis=(1, 2)) / 0.1
     limit = 0.5 * speeds.max()
-    traj = jax.jit(lambda t, p: planner.rollout(ROBOT, C0, t, p, FIXED))(
-        target, Params(max_cable_speed=limit))
+    traj = ROLL_FIXED(target, Params(max_cable_speed=limit))
     fast = np.abs(np.diff(np.asarray(traj.cables), axis=0)).max(axis=(1, 2)) / 0.1
     assert fast.max() <= limit * (1 + 1e-3)
     assert fast.max() >= 0.9 * limit  # the limit binds
