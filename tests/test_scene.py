@@ -47,7 +47,7 @@ def test_a_hovering_scene_plans_what_the_target_alone_does_bitwise(box):
                                             jnp.asarray(0.25), jnp.asarray(0.0))):
             out = plan(world, Params())
             for name, a, b in zip(planner.Outcome._fields, alone, out):
-                if name not in ("time_to_encircle", "relative_speed"):  # these read T
+                if name not in ("time_to_encircle", "relative_speed", "max_cable_speed"):  # read T
                     np.testing.assert_array_equal(a, b, err_msg=name)
 
 
