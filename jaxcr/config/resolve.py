@@ -340,10 +340,11 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
         for key, value in LATER_DEFAULTS["world"].items():  # as before they existed
             if world is not None and world.get(key, value) in (value, None):
                 world.pop(key, None)
-    for params in [dump["params"]] + [v["params"] for v in dump["variants"]]:
-        for key in LATER_DEFAULTS["params"]:  # unset later fields: as before they existed
-            if params.get(key, 0) is None:
-                del params[key]
+    for part in ("options", "params"):
+        for fields in [dump[part]] + [v[part] for v in dump["variants"]]:
+            for key in LATER_DEFAULTS[part]:  # unset later fields: as before they existed
+                if key in fields and fields[key] is None:
+                    del fields[key]
     blob = {"config": dump,
             "variants": [v.to_dict() for v in variants], "precision": precision}
     text = json.dumps(blob, sort_keys=True, default=str)
