@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from jaxcr import contact, kinematics, struct, vec
 from jaxcr import motion as mo
@@ -300,11 +299,6 @@ def reaction(robot: Robot, servicer: Servicer, q: jnp.ndarray,
     return Pose(jnp.eye(3, dtype=q.dtype) + skew, v), w
 
 
-def compose(a: Pose, b: Pose) -> Pose:
-    """``a`` then ``b`` expressed in ``a``'s frame: ``(R_a R_b, p_a + R_a p_b)``."""
-    return Pose(a.rotation @ b.rotation, a.position + a.rotation @ b.position)
-
-
 def view(pose: Pose, target: tg.Target) -> tg.Target:
     """``target`` (inertial frame) in the mount frame of a base at ``pose``:
     ``c' = R^T (c - p)``, ``a' = R^T a``."""
@@ -337,9 +331,3 @@ def attitude_vector(rotation: jnp.ndarray) -> jnp.ndarray:
     s = _vee(rotation)
     n = vec.norm(s)
     return s * jnp.where(n > 1e-12, angle / jnp.where(n > 1e-12, n, 1.0), 1.0)
-
-
-def layout(robot: Robot) -> np.ndarray:
-    """``(L,)`` the length of every link (m), base to tip (``contact.link_lengths``);
-    what an external rigid-body model of the arm needs besides ``bodies``."""
-    return contact.link_lengths(robot)
