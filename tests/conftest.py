@@ -24,3 +24,47 @@ from jaxcr import runtime  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 runtime.enable_compilation_cache(runtime.cache_dir())
+
+
+# ------------------------------------------------------------ compiled programs' memory
+# Every compiled (or cache-loaded) XLA:CPU program keeps a few memory mappings alive while
+# a jit cache holds it. One pytest process compiles thousands of programs; left alone the
+# mappings pass Linux's vm.max_map_count (65530 by default) and the next mapping fails:
+# the process dies with SIGSEGV inside XLA (CI did, 80 % into the suite, while loading a
+# program from the persistent cache). Dropping JAX's caches after each test module (and
+# after any test that leaves more than MAX_MAPS mappings) keeps the process well below
+# it; a later module that needs a program again loads it from the persistent cache.
+
+import gc  # noqa: E402
+
+import pytest  # noqa: E402
+
+MAPS = Path("/proc/self/maps")
+MAX_MAPS = 30_000
+
+
+def memory_maps() -> int:
+    """This process's memory mappings (0 where /proc is not there)."""
+    try:
+        with MAPS.open("rb") as f:
+            return sum(1 for _ in f)
+    except OSError:
+        return 0
+
+
+def drop_compiled_programs() -> None:
+    jax.clear_caches()
+    gc.collect()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _drop_programs_after_each_module():
+    yield
+    drop_compiled_programs()
+
+
+@pytest.fixture(autouse=True)
+def _drop_programs_when_maps_pile_up():
+    yield
+    if memory_maps() > MAX_MAPS:
+        drop_compiled_programs()
