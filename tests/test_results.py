@@ -81,7 +81,7 @@ def test_summary_is_eq_37_39_with_intervals(folder):
 
 def test_markdown_summary_has_one_row_per_variant(folder):
     text = results.summary_markdown(results.load(folder).summary())
-    lines = text.strip().splitlines()
+    lines = [ln for ln in text.strip().splitlines() if ln.startswith("|")]
     assert len(lines) == 2 + 2 and lines[2].startswith("| paper_best/with_posture | 8 |")
 
 
@@ -142,8 +142,26 @@ def test_summary_markdown_escapes_cells_and_adds_the_note(folder):
     rows = [ln for ln in md.splitlines() if ln.startswith("| a") or ln.startswith("| c")]
     assert rows[0].startswith("| a\\|b | ") and rows[1].startswith("| c\\\\\\|d | ")
     # an escaped pipe does not split a cell: 12 columns in every row
-    assert all(len(re.split(r"(?<!\\)\|", ln)) == 14 for ln in md.splitlines() if "|" in ln)
+    assert all(len(re.split(r"(?<!\\)\|", ln)) == 14 for ln in md.splitlines()
+               if ln.startswith("| "))
     assert md.endswith("\n\nPaper values not shown: x.\n")
+
+
+def test_a_success_that_hides_collisions_is_warned_under_the_table(folder):
+    """``hidden_collisions``: one line per variant some of whose successful plans collided,
+    with the counts; none for a variant whose successes are all collision-free."""
+    summary = results.load(folder).summary()
+    clean = summary.assign(collision_free_rate=summary["success_rate"])
+    assert results.hidden_collisions(clean) == []
+    assert "warning:" not in results.summary_markdown(clean)
+    dirty = clean.copy()
+    dirty.loc[0, "collision_free_rate"] = 0.0
+    (line,) = results.hidden_collisions(dirty)
+    ok = int(dirty.loc[0, "successes"])
+    assert ok > 0 and line.startswith(f"warning: {dirty.loc[0, 'variant']}: {ok} of its {ok} "
+                                      "successful plans collided")
+    md = results.summary_markdown(dirty, note="N.")
+    assert md.endswith(line + "\n\nN.\n")
 
 
 def test_variants_without_c0_in_old_metadata_take_the_configs(folder, tmp_path):

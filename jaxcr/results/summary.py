@@ -156,14 +156,47 @@ def summary_markdown(summary: pd.DataFrame, note: str = "", moving: bool = False
                      f"{_fmt(r.held_rate, '.1%')} [{_fmt(r.held_rate_lo, '.1%')}, "
                      f"{_fmt(r.held_rate_hi, '.1%')}] | {_fmt(r.time_to_encircle, '.1f')} |")
         lines.append(line)
+    warnings = hidden_collisions(summary)
+    if warnings:
+        lines += [""] + warnings
     if note:
         lines += ["", " ".join(note.split())]
     return "\n".join(lines) + "\n"
 
 
+def hidden_collisions(summary: pd.DataFrame) -> list[str]:
+    """One warning line per variant whose ``success`` hides collisions: some of its
+    successful plans collided (``success_rate > collision_free_rate``). ``success`` is
+    the paper's gap test alone; ``encircled`` (ours) counts only collision-free cages."""
+    lines = []
+    for r in summary.itertuples(index=False):
+        ok = int(r.successes)
+        clean = int(round(r.collision_free_rate * r.rounds))
+        if ok > clean:
+            lines.append(
+                f"warning: {markdown_cell(r.variant)}: {ok - clean} of its {ok} successful "
+                f"plans collided (success {_fmt(r.success_rate, '.1%')}, collision-free "
+                f"{_fmt(r.collision_free_rate, '.1%')}, mean min clearance "
+                f"{_fmt(r.min_clearance, '.3f')} m): success is the paper's gap test, "
+                f"which passes plans that go through the target; read encircled "
+                f"({_fmt(r.encircled_rate, '.1%')}) for collision-free cages.")
+    return lines
+
+
+#: Presets that are our planners, not readings of the paper (``presets.DESCRIPTIONS``).
+OURS = ("enveloping", "physical")
+
+
 def paper_note(config: Config, robot: Robot) -> str:
-    """Why the config's paper values are not shown (``config.paper_applies``), or ``""``."""
+    """Why the config's paper values are not shown (``config.paper_applies``), what they
+    are when a variant plans with one of our planners (``OURS``), or ``""``."""
     if not config.paper:
         return ""
     applies, why = paper_applies(config, robot)
-    return "" if applies else f"Paper values not shown: this is not the paper's Table 3 ({why})."
+    if not applies:
+        return f"Paper values not shown: this is not the paper's Table 3 ({why})."
+    ours = sorted({v.preset or config.preset for v in config.variants} & set(OURS))
+    if ours:
+        return (f"The paper's values are its own planner's (Table 3), shown for comparison; "
+                f"this run plans with ours ({', '.join(ours)}), not the paper's.")
+    return ""
