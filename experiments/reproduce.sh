@@ -32,7 +32,8 @@ python experiments/compare_runs.py results/table3_physical results/table3_physic
 python -m jaxcr.figures results/table3 --out results/table3/figures
 python -m jaxcr.figures results/planar --out results/planar/figures
 mkdir -p docs/figures
-cp results/table3/figures/table3.png results/table3/figures/outcomes.png docs/figures/
+cp results/table3/figures/summary.png docs/figures/table3.png
+cp results/table3/figures/outcomes.png docs/figures/
 cp results/planar/figures/fig_motion_planar_r1.png results/planar/figures/fig10_workspace_planar.png docs/figures/
 
 for d in table3 table3_seed1 table3_literal table3_physical table2 planar planar_016; do

@@ -35,7 +35,7 @@ from synthetic import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STATIC_FIGURES = {"fig09_fields", "fig10_workspace_planar", "fig11_workspace_spatial",
-                  "table3", "outcomes"}
+                  "summary", "outcomes"}
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -501,6 +501,35 @@ def test_cli_renders_experiment_folder_deterministically(background, tmp_path):
     assert sorted(out.split()) == sorted(str(cli_out / n) for n in expected)
     for name in expected:
         assert (cli_out / name).read_bytes() == (tmp_path / "inproc" / name).read_bytes(), name
+
+
+def test_motion_figure_marks_a_collision_by_the_physics(res, runs):
+    """A target placed on the final backbone: the title says COLLIDES with the depth, and
+    exactly the links whose exact clearance is negative are drawn over in the collision
+    colour; the same plan beside a far target has neither."""
+    from jaxcr.target import Target
+
+    robot = Robot()
+    traj = res.trajectories
+    t = traj[(traj["variant"] == runs["variant"].iloc[0]) & (traj["round"] == 0)].copy()
+    q = t[results.q_columns(4)].to_numpy()
+    _, links = figures.draw.link_clearances(robot, q[-1], res.target(runs.iloc[0]))
+    on_arm = Target(centre=0.5 * (links[10] + links[11]), axis=np.array([0.0, 1.0, 0.0]),
+                    radius=np.float64(0.05), length=np.float64(0.3))
+    far = Target(centre=np.array([3.0, 3.0, 3.0]), axis=np.array([0.0, 1.0, 0.0]),
+                 radius=np.float64(0.05), length=np.float64(0.3))
+    for target, hits in ((on_arm, True), (far, False)):
+        t["clearance"] = [figures.draw.link_clearances(robot, qk, target)[0].min() for qk in q]
+        fig = figures.fig_motion(robot, t, target, every=5, title="t")
+        title = fig._suptitle.get_text()
+        gids = {ln.get_gid() for ax in fig.axes for ln in ax.get_lines() if ln.get_gid()}
+        marked = {g for g in gids if g.startswith("collision:final:")}
+        clear, _ = figures.draw.link_clearances(robot, q[-1], target)
+        assert marked == {f"collision:final:link{i}" for i in np.flatnonzero(clear < 0)}
+        assert ("COLLIDES" in title) == hits and bool(marked) == hits
+        if hits:
+            depth = -t["clearance"].min() * 1000
+            assert f"passes {depth:.0f} mm into the target" in title
 
 
 def test_motion_file_names():

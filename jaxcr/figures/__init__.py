@@ -9,7 +9,8 @@ Figure index (paper numbering), one module per family:
     resultant fields in the target's mid-plane.
   * ``workspace.fig_workspace``: Figure 10 (planar, x-z) and Figure 11 (spatial, 4 views).
   * ``motion.fig_motion``: Figures 12-15, motion process, joint angles, final configuration.
-  * ``table3.fig_table3``: Table 3 as bars with 95 % confidence intervals beside the paper.
+  * ``table3.fig_table3``: Table 3 as bars with 95 % confidence intervals beside the paper
+    (``make_all`` writes it as ``summary.png`` for any config).
   * ``outcomes.fig_outcomes``: where the targets of each variant succeed or fail.
   * ``tumbling.fig_tumbling`` (ours): a moving-target sweep, the held rate (95 % Wilson
     intervals) and the time to encircle (median, interquartile range) against the tumble
@@ -38,8 +39,8 @@ from jaxcr.figures.draw import VIEW, backbone_points, safe_name, save, segment_s
 from jaxcr.figures.field_maps import field_grid, fig_fields
 from jaxcr.figures.floating import fig_floating, floating_varies
 from jaxcr.figures.motion import MAX_MOTION_ROUNDS, fig_motion, motion_stem
-from jaxcr.figures.outcomes import (OUTCOME_COLORS, fig_outcomes, outcome_category,
-                                   outcome_classes)
+from jaxcr.figures.outcomes import (OUTCOME_COLORS, OUTCOME_MARKERS, fig_outcomes,
+                                   outcome_category, outcome_classes)
 from jaxcr.figures.table3 import fig_table3
 from jaxcr.figures.tumbling import fig_tumbling, sweep_varies
 from jaxcr.figures.workspace import fig_workspace
@@ -47,6 +48,7 @@ from jaxcr.figures.workspace import fig_workspace
 __all__ = [
     "VIEW", "backbone_points", "safe_name", "save", "segment_slices", "field_grid",
     "fig_fields", "MAX_MOTION_ROUNDS", "fig_motion", "motion_stem", "OUTCOME_COLORS",
+    "OUTCOME_MARKERS",
     "fig_outcomes", "outcome_category", "outcome_classes", "fig_table3", "fig_workspace",
     "animate_plan", "fig_tumbling", "sweep_varies", "fig_floating", "floating_varies",
     "make_all",
@@ -58,7 +60,8 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
     """Write every figure the folder's data permits; returns the written paths.
 
     ``fig09_fields``, ``fig10_workspace_planar``, ``fig11_workspace_spatial``,
-    ``table3``, ``outcomes``, ``tumbling`` where the rounds hold more than one tumble rate
+    ``summary`` (``fig_table3``: the summary's rates and means, Table 3's layout, for
+    every config), ``outcomes``, ``tumbling`` where the rounds hold more than one tumble rate
     or drift speed (``sweep_varies``; not for folders without those columns),
     ``floating`` where some rounds have a free base (``floating_varies``: ``base ==
     "free"``; not for folders without that column), and, when
@@ -86,7 +89,7 @@ def make_all(results_dir: str | Path, out_dir: str | Path | None = None,
                     out / "fig11_workspace_spatial", pdf)
     name = res.config.name
     written += save(fig_table3(res.summary(), title=f"{name}: outcomes per variant"),
-                    out / "table3", pdf)
+                    out / "summary", pdf)
     written += save(fig_outcomes(runs, title=f"{name}: outcomes per round"), out / "outcomes",
                     pdf)
     if sweep_varies(runs):

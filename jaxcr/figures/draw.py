@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from jaxcr import kinematics
+from jaxcr import contact, kinematics
 from jaxcr.target import Target
 
 DPI = 150
@@ -125,6 +125,40 @@ def backbone_points(robot, q) -> np.ndarray:
         pieces.append(joints[..., j * n_j:(j + 1) * n_j, :])
         pieces.append(ends[..., j + 1:j + 2, :])
     return np.concatenate(pieces, axis=-2)
+
+
+def link_clearances(robot, q, target) -> tuple[np.ndarray, np.ndarray]:
+    """Each link tube's exact clearance from the solid target at one configuration
+    (``contact.link_clearances``; < 0: the link passes into the target) and the links'
+    end points (``contact.backbone``).
+
+    Args:
+      robot: ``Robot``. q: ``(2 S,)`` configuration (rad). target: ``Target``.
+
+    Returns:
+      ``(n_links,)`` clearances (m) and ``(n_links + 1, 3)`` link end points (m).
+    """
+    kin = kinematics.forward(robot, jnp.asarray(q, dtype=jnp.float64))
+    t = Target(*(jnp.asarray(np.asarray(x, np.float64)) for x in
+                 (target.centre, target.axis, target.radius, target.length)))
+    return (np.asarray(contact.link_clearances(robot, kin, t), np.float64),
+            np.asarray(contact.backbone(robot, kin), np.float64))
+
+
+#: Links that pass into the target are drawn over the backbone in this colour.
+COLLISION_COLOR = "#D55E00"  # Okabe-Ito vermillion
+
+
+def draw_collisions_3d(ax, clear: np.ndarray, vertices: np.ndarray, gid: str) -> int:
+    """Thick ``COLLISION_COLOR`` lines over the links with ``clear < 0`` (gids
+    ``gid:link<i>``); returns how many there are."""
+    bad = np.flatnonzero(clear < 0)
+    for i in bad:
+        p = vertices[i:i + 2]
+        (line,) = ax.plot(p[:, 0], p[:, 1], p[:, 2], color=COLLISION_COLOR, lw=4.5,
+                          alpha=0.9, solid_capstyle="round", zorder=10)
+        line.set_gid(f"{gid}:link{int(i)}")
+    return int(bad.size)
 
 
 def segment_slices(robot) -> list[slice]:

@@ -40,6 +40,13 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     the servicer's base frame; with a ``time`` column the final step's time is in (c)'s
     title.
 
+    Collisions are the physics' word, not the planner's: where a recorded step's
+    ``clearance`` is negative the title says COLLIDES with the depth and step, and the
+    links inside the target are drawn thick in ``draw.COLLISION_COLOR`` (exact
+    ``contact.link_clearances``), in (c) at the final step (gids
+    ``collision:final:link<i>``) and in (a) at the deepest step (``collision:step<k>:
+    link<i>``).
+
     3-D panels have equal scale on their axes, the fixed camera ``VIEW``, and are framed
     on what they draw (panel a: the drawn frames and the target; c: the final
     configuration and the target). Backbone Line3D
@@ -111,6 +118,17 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     ax_b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=5, fontsize=8)
 
     draw.draw_robot_3d(ax_c, robot, bb[-1], "backbone:final", lw=2.2)
+    # the physics, not the planner's word: each recorded step's exact link clearances
+    clear_k = (traj["clearance"].to_numpy(dtype=float) if "clearance" in traj
+               else np.full(n_t, np.nan))
+    deepest = int(np.nanargmin(clear_k)) if np.isfinite(clear_k).any() else None
+    final_clear, final_links = draw.link_clearances(robot, qs[-1], final)
+    n_bad = draw.draw_collisions_3d(ax_c, final_clear, final_links, "collision:final")
+    collides = deepest is not None and clear_k[deepest] < 0
+    if collides and deepest != n_t - 1:  # the deepest step, drawn in (a) as well
+        target_k = start if poses is None else draw.posed(target, poses[deepest])
+        c_k, links_k = draw.link_clearances(robot, qs[deepest], target_k)
+        draw.draw_collisions_3d(ax_a, c_k, links_k, f"collision:step{int(steps[deepest])}")
     n_arr = robot.n_segments - int(options.n_grasp)
     p_a = bb[-1][draw.segment_slices(robot)[n_arr].start] if 0 <= n_arr < robot.n_segments else None
     p_e = bb[-1][-1]
@@ -127,10 +145,18 @@ def fig_motion(robot, traj, target, every: int | None = None, options=None,
     where = "" if poses is None else "\n(the target where it is then)"
     ax_c.set_title(f"(c) final configuration: {status}, step {int(steps[-1])}{when}"
                    f"{gap_txt}{where}", fontsize=10)
+    if n_bad:
+        ax_c.plot([], [], color=draw.COLLISION_COLOR, lw=4.5,
+                  label=f"links inside the target ({n_bad})")
+        ax_c.legend(loc="upper left", fontsize=7)
     head = f"{title}: " if title else ""
     at = "" if poses is None else " at t = 0"
-    fig.suptitle(f"{head}target{at} $O_{{tar}}$ = {draw.fmt_vec(centre, '.3f')} m, axis "
-                 f"{draw.fmt_vec(axis)}, $r_{{tar}}$ = {radius:.3f} m", fontsize=11)
+    text = (f"{head}target{at} $O_{{tar}}$ = {draw.fmt_vec(centre, '.3f')} m, axis "
+            f"{draw.fmt_vec(axis)}, $r_{{tar}}$ = {radius:.3f} m")
+    if collides:
+        text += (f"\nCOLLIDES: the arm passes {-clear_k[deepest] * 1000:.0f} mm into the "
+                 f"target (step {int(steps[deepest])}; links inside drawn thick)")
+    fig.suptitle(text, fontsize=11, color=draw.COLLISION_COLOR if collides else "black")
     return fig
 
 

@@ -12,15 +12,26 @@ from jaxcr.figures import draw
 #: Every outcome class a round can fall in, worst first: label -> colour. ``encircled``
 #: (the ``encircled`` column: the swept path clear, the target's sideways escape blocked)
 #: overrides the others; "enclosed": ``enveloping_angle > pi``. Colours from the
-#: colour-blind-safe Okabe-Ito palette.
+#: colour-blind-safe Okabe-Ito palette, no two neighbouring hues; each class also has its
+#: own marker (``OUTCOME_MARKERS``), so the classes differ without colour too.
 OUTCOME_COLORS = {
     "non-finite": "#000000",
     "step limit": "#0072B2",
     "success, collided": "#E69F00",
-    "success, collided, enclosed": "#D55E00",
+    "success, collided, enclosed": "#CC79A7",
     "success, collision-free": "#F0E442",
     "success, collision-free, enclosed": "#56B4E9",
     "encircled": "#009E73",
+}
+#: A marker per outcome class (matplotlib names; the report uses the same shapes).
+OUTCOME_MARKERS = {
+    "non-finite": "X",
+    "step limit": "s",
+    "success, collided": "v",
+    "success, collided, enclosed": "^",
+    "success, collision-free": "D",
+    "success, collision-free, enclosed": "P",
+    "encircled": "o",
 }
 
 
@@ -88,7 +99,8 @@ def fig_outcomes(runs, max_variants: int = 6, title: str | None = None):
             m = cat == label
             if not m.any():
                 continue
-            kw = dict(color=colour, s=12, alpha=0.8, linewidths=0)
+            kw = dict(color=colour, s=14, alpha=0.8, linewidths=0,
+                      marker=OUTCOME_MARKERS[label])
             ax_xy.scatter(d["target_x"].to_numpy()[m], d["target_y"].to_numpy()[m], **kw)
             ax_xz.scatter(d["target_x"].to_numpy()[m], d["target_z"].to_numpy()[m], **kw)
         counts = "; ".join(f"{int((cat == k).sum())} {k}" for k in classes
@@ -120,7 +132,7 @@ def fig_outcomes(runs, max_variants: int = 6, title: str | None = None):
         for ax in (ax_s, ax_e):
             ax.yaxis.set_major_locator(MaxNLocator(integer=True))
             ax.grid(alpha=0.3)
-    handles = [Line2D([], [], marker="o", ls="none", color=c, label=k)
+    handles = [Line2D([], [], marker=OUTCOME_MARKERS[k], ls="none", color=c, label=k)
                for k, c in classes.items()]
     shown_rows = runs[runs["variant"].astype(str).isin(shown)]
     ok_all = shown_rows["success"].to_numpy(dtype=bool)

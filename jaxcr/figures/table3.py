@@ -24,12 +24,15 @@ def fig_table3(summary, title: str | None = None):
     names = list(st.index)
     nv = len(names)
     y = np.arange(nv)[::-1]
-    fig = draw.figure((18.0, max(3.2, 0.42 * nv + 1.8)))
-    axes = fig.subplots(1, 5, sharey=True)
+    row_h = max(2.6, 0.42 * nv + 1.3)
+    fig = draw.figure((13.0, 2 * row_h + 0.6))  # two rows: the rates, then the means
+    grid = fig.subplots(2, 3, sharey=True)
+    axes = [grid[0, 0], grid[0, 1], grid[0, 2], grid[1, 0], grid[1, 1]]
+    grid[1, 2].remove()  # its place holds the legend
     panels = [
         ("success_rate", "success rate $\\xi_{sr}$ (eq. 37)", "rate", "paper_success_rate"),
         ("collision_free_rate", "collision-free success rate", "rate", None),
-        ("encircled_rate", "encircled rate (ours: swept path clear, sideways escape blocked)",
+        ("encircled_rate", "encircled rate (ours: swept path clear,\nsideways escape blocked)",
          "rate", None),
         ("axis_error", "mean axis error $\\bar\\xi_{err,ave}$ (eq. 38)", "mean",
          "paper_axis_error"),
@@ -89,6 +92,9 @@ def fig_table3(summary, title: str | None = None):
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, [f"{n}\n(n = {int(st.loc[n, 'rounds'])})" for n in names], fontsize=8)
     axes[0].set_ylabel("variant")
+    axes[3].set_ylabel("variant")
+    for ax in (axes[0], axes[3]):
+        ax.tick_params(axis="y", labelsize=8)
     axes[0].set_ylim(-0.7, nv - 0.3)
     handles, labels = axes[0].get_legend_handles_labels()
     if paper_drawn and "paper (Table 3)" not in labels:
@@ -97,7 +103,7 @@ def fig_table3(summary, title: str | None = None):
             handles, labels = handles + h[-1:], labels + l[-1:]
             if "paper (Table 3)" in l:
                 break
-    axes[0].legend(handles, labels, loc="lower right", fontsize=7)
+    fig.legend(handles, labels, loc="center", bbox_to_anchor=(0.84, 0.27), fontsize=9)
     fig.suptitle(f"{title or 'Outcomes per variant'} (means over successful rounds)",
                  fontsize=11)
     return fig

@@ -6,6 +6,7 @@ import math
 
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 
 def evaluation_markdown(start: pd.DataFrame, tuned: pd.DataFrame) -> str:
@@ -43,6 +44,8 @@ def learning_curve(history: pd.DataFrame, keys: tuple[str, ...], title: str) -> 
     for k in keys:
         ax_b.plot(it, history[f"value/{k}"], lw=1.3, label=k)
     ax_b.set_yscale("log")
+    for ax in (ax_a, ax_b):  # iterations are whole numbers
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_b.set_xlabel("iteration")
     ax_b.set_ylabel("value")
     ax_b.grid(alpha=0.3, which="both")
