@@ -101,3 +101,16 @@ def preset(name: str) -> dict[str, dict[str, Any]]:
     if name not in PRESETS:
         raise ValueError(f"preset: unknown {name!r}; expected one of {sorted(PRESETS)}")
     return {k: dict(v) for k, v in PRESETS[name].items()}
+
+
+#: One line per preset: what it is and what it is for (``--help``, ``jaxcr.plan``, the
+#: README's "Which preset?").
+DESCRIPTIONS: dict[str, str] = {
+    "enveloping": "ours: the planner that pre-grasps -- the grasping segments encircle the "
+                  "target without touching it (use this one)",
+    "paper_best": "the paper's IAPF, read to best reproduce Table 3; its plans pass through "
+                  "the target (collision_free is false in nearly every round)",
+    "literal": "the paper's IAPF with every equation as printed",
+    "physical": "ours: the paper's fields made collision-aware (repulsion from the finite "
+                "cylinder, a 0.02 rad step cap); not a reading of the paper",
+}

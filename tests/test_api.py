@@ -54,7 +54,8 @@ def test_plan_gives_the_cli_rows_bit_for_bit(cli_run):
     """Eight lanes: the run's 4 targets with the posture field and without, as one
     broadcast ``k_atto`` sweep."""
     centre, angle = _targets(cli_run.runs)
-    p = jaxcr.plan(centre, angle, params={"k_atto": np.repeat([2.0, 0.0], 4)}, name="api")
+    p = jaxcr.plan(centre, angle, params={"k_atto": np.repeat([2.0, 0.0], 4)}, name="api",
+                   preset="paper_best")
     assert isinstance(p, jaxcr.Plans) and len(p) == 8
     assert list(p.runs.columns) == [c.name for c in results.run_columns(4)]
     assert list(p.runs["round"]) == list(range(8)) and set(p.runs["variant"]) == {"api"}
@@ -69,7 +70,8 @@ def test_plan_gives_the_cli_rows_bit_for_bit(cli_run):
 def test_plan_runs_float64_whatever_the_callers_setting(cli_run):
     centre, angle = _targets(cli_run.runs)
     with jax.enable_x64(False):
-        p = jaxcr.plan(centre, angle, params={"k_atto": np.repeat([2.0, 0.0], 4)})
+        p = jaxcr.plan(centre, angle, params={"k_atto": np.repeat([2.0, 0.0], 4)},
+                       preset="paper_best")
         assert jnp.zeros(1).dtype == jnp.float32  # the caller's setting is left alone
     assert np.asarray(p.params.dt).dtype == np.float64
     pd.testing.assert_frame_equal(p.runs[OUTCOME], cli_run.runs[OUTCOME], check_exact=True)
@@ -79,7 +81,7 @@ def test_rollout_rows_end_where_the_plan_ends(cli_run):
     """Row ``step = k`` is the configuration after k updates; the last row is the plan's
     final configuration and status; the recorded rounds equal the CLI's file."""
     centre, angle = _targets(cli_run.runs)
-    r = jaxcr.rollout(centre[:2], angle[:2], name="with_posture")
+    r = jaxcr.rollout(centre[:2], angle[:2], name="with_posture", preset="paper_best")
     assert r.trajectories is not None
     for lane in range(2):
         t, row = r.trajectory(lane), r.runs.iloc[lane]
@@ -111,7 +113,7 @@ def test_rollout_rows_end_where_the_plan_ends(cli_run):
     ({"params": {"k_atto": [1.0, 2.0], "k_rep": [0.1, 0.2, 0.3]}},
      "expected 3 lanes as params.k_rep has (or one), got 2"),
     ({"centre": (0.3, 0.0)}, "centre: expected shape (3,) or (N, 3), got shape (2,)"),
-    ({"params": {"dt": 1e9}}, "params.dt: expected a step whose first update moves no joint by "
+    ({"params": {"dt": 1e9}, "preset": "paper_best"}, "params.dt: expected a step whose first update moves no joint by "
                               "more than the joint range 2 q_max = 2.094 rad"),
 ])
 def test_bad_input_is_one_line_naming_the_argument(kwargs, message):
@@ -119,6 +121,18 @@ def test_bad_input_is_one_line_naming_the_argument(kwargs, message):
     with pytest.raises(ConfigError) as info:
         jaxcr.plan(**args)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_default_preset_is_the_one_that_pre_grasps_and_every_preset_is_documented():
+    import inspect
+
+    from jaxcr import presets
+
+    for func in (jaxcr.plan, jaxcr.rollout):
+        assert inspect.signature(func).parameters["preset"].default == "enveloping"
+    doc = jaxcr.plan.__doc__
+    assert all(f'``"{name}"``' in doc for name in presets.PRESETS)
+    assert set(presets.DESCRIPTIONS) == set(presets.PRESETS)
 
 
 def test_axis_and_lane_counts_broadcast():
