@@ -1,4 +1,7 @@
-# A few-seconds end-to-end check of the whole pipeline (box scenario, short plans).
+# An end-to-end check of the whole pipeline (box scenario, short plans): 20-50 s on 2 CPU
+# cores, nearly all of it compiling. With 150 steps the paper's planner without the
+# posture field (mean 209 steps on Table 3) stops at the step limit: its 0 % is that
+# limit, not a fault. For a run that pre-grasps, use configs/table3_enveloping.yaml.
 name: smoke
 seed: 0
 rounds: 16
