@@ -389,9 +389,18 @@ def fixed_count(spec: Spec) -> int | None:
             "planar": len(spec.delivery_bends)}[spec.kind]
 
 
-def default_c0(kind: str) -> tuple[float, ...]:
-    """The paper's start configuration for the kind: planar C0 or spatial C0."""
-    return C0_PLANAR if is_planar(kind) else C0_SPATIAL
+def default_c0(kind: str, n_segments: int = 4) -> tuple[float, ...]:
+    """The paper's start configuration for the kind: planar C0 or spatial C0.
+
+    For a robot of ``n_segments != 4`` (ours; docs/MODEL.md, "A robot of your own")
+    segment ``j`` takes the bends of the paper's segment ``j mod 4`` (0-based, base to
+    tip: the paper's pattern repeated, or cut): every segment stays slightly bent as in
+    the paper (a straight arm, q = 0, leaves the posture normals of eq. 31 undefined:
+    consecutive segment ends collinear), the planar C0 stays planar (every ``q_x = 0``),
+    and 4 segments give the paper's C0 exactly."""
+    c0 = C0_PLANAR if is_planar(kind) else C0_SPATIAL
+    per = len(c0) // 2
+    return tuple(c0[2 * (j % per) + a] for j in range(int(n_segments)) for a in (0, 1))
 
 
 def is_planar(kind: str) -> bool:

@@ -70,7 +70,7 @@ def fig_fields(robot, target, params=None, options=None, q=None, extent: float |
     """
     params = Params() if params is None else params
     options = Options() if options is None else options
-    q = scenarios.C0_SPATIAL if q is None else q
+    q = scenarios.default_c0("box", robot.n_segments) if q is None else q
     centre, axis, radius, _ = draw.target_arrays(fields.planning_target(target, options))
     r_cr = float(robot.r_cr)
     e_u, e_v = draw.perp_basis(axis)

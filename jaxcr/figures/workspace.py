@@ -42,7 +42,8 @@ def fig_workspace(robot, r_tar: float, key=None, planar: bool = True, q=None,
     """
     kind = "planar" if planar else "spatial"
     key = jax.random.PRNGKey(WORKSPACE_SEEDS[kind]) if key is None else key
-    q = (scenarios.C0_PLANAR if planar else scenarios.C0_SPATIAL) if q is None else q
+    q = (scenarios.default_c0("planar" if planar else "box", robot.n_segments)
+         if q is None else q)
     rg, rp = (float(x) for x in grasping.torus_radii(robot, r_tar, method))
     bb = draw.backbone_points(robot, q)
     n_frames = 200 if n_frames is None else int(n_frames)
