@@ -22,13 +22,15 @@ import jax
 import jax.numpy as jnp
 
 from jaxcr import contact, fields, kinematics, metrics, target as tg, vec
+from jaxcr import obstacles as ob
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
 
 def residuals(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
-              options: Options) -> jnp.ndarray:
-    """Hinge residuals ``r(q)``, ``(6 + K,)``, of the caging objective U = 1/2 |r|^2.
+              options: Options, obstacles: ob.Obstacles | None = None) -> jnp.ndarray:
+    """Hinge residuals ``r(q)``, ``(6 + K,)`` (``(6 + 2K,)`` with ``obstacles``), of the
+    caging objective U = 1/2 |r|^2.
 
     With relu(x) = max(x, 0), gains from ``Params`` and ``target`` as planned:
 
@@ -43,7 +45,10 @@ def residuals(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
       delivery segments carry the grasping segments' base to where they can wrap;
     * per key point i, ``sqrt(k_cclr) relu(clr_goal - d_i)``: d_i the clearance of the
       ball of radius r_CR about it from the solid target (``contact.point_clearance``,
-      exact on the end faces).
+      exact on the end faces);
+    * with ``obstacles`` (ours; ``obstacles.Obstacles``), per key point i,
+      ``sqrt(k_cclr) relu(clr_goal - o_i)``: o_i its ball's clearance from the nearest
+      obstacle (``obstacles.point_obstacles``, exact).
     """
     kin = kinematics.forward(robot, q)
     n_grasp = options.n_grasp
@@ -65,20 +70,24 @@ def residuals(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
         sq(params.k_canchor) * relu(jnp.abs(rho_a - radius) - params.anchor_radial_tol),
         sq(params.k_canchor) * relu(jnp.abs(tg.axial(target, p_a)) - params.anchor_axial_tol),
     ])
-    return jnp.concatenate([head, sq(params.k_cclr) * relu(params.clr_goal - d)])
+    rows = [head, sq(params.k_cclr) * relu(params.clr_goal - d)]
+    if obstacles is not None:
+        o, _ = ob.point_obstacles(robot, obstacles, kin.key_points)
+        rows.append(sq(params.k_cclr) * relu(params.clr_goal - o))
+    return jnp.concatenate(rows)
 
 
 def potential(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
-              options: Options) -> jnp.ndarray:
+              options: Options, obstacles: ob.Obstacles | None = None) -> jnp.ndarray:
     """``U(q) = 1/2 |residuals(q)|^2`` (scalar)."""
-    r = residuals(robot, q, target, params, options)
+    r = residuals(robot, q, target, params, options, obstacles)
     return 0.5 * jnp.sum(r * r)
 
 
 def joint_increment(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Params,
                     options: Options, step: jnp.ndarray,
                     view: Callable[[jnp.ndarray], tuple[tg.Target, jnp.ndarray]] | None = None,
-                    ) -> jnp.ndarray:
+                    obstacles: ob.Obstacles | None = None) -> jnp.ndarray:
     """The caging objective's contribution to dQ (rad per unit ``dt``), ``(2S,)``.
 
     ``objective="hinge"``: ``-J^T r`` = ``-dU/dq``. ``objective="lm"``: the damped
@@ -94,19 +103,23 @@ def joint_increment(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Par
     ``servicer.reaction``) and extra residual rows (the base attitude's). The residuals
     are then ``r(q + d, view(d))`` with the rows appended, and ``J`` their derivative in
     ``d`` at 0: the generalized Jacobian.
+
+    ``obstacles`` (ours): the residuals' obstacle rows (``residuals``); the obstacles
+    ride with the base (mount frame), so ``view`` does not move them.
     """
     if options.objective == "none":
         return jnp.zeros_like(q)
     if view is None:
         def f(x):
-            r = residuals(robot, x, target, params, options)
+            r = residuals(robot, x, target, params, options, obstacles)
             return r, r  # the residuals once: as jacfwd's output and as its primal (aux)
 
         jac, r = jax.jacfwd(f, has_aux=True)(q)
     else:
         def f(d):
             seen, rows = view(d)
-            r = jnp.concatenate([residuals(robot, q + d, seen, params, options), rows])
+            r = jnp.concatenate([residuals(robot, q + d, seen, params, options, obstacles),
+                                 rows])
             return r, r
 
         jac, r = jax.jacfwd(f, has_aux=True)(jnp.zeros_like(q))
@@ -134,7 +147,8 @@ def relaxed(params: Params, step: jnp.ndarray) -> Params:
 
 def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Params,
          options: Options, gap: jnp.ndarray, clearance: jnp.ndarray,
-         self_clearance: jnp.ndarray) -> jnp.ndarray:
+         self_clearance: jnp.ndarray, obstacle_clearance: jnp.ndarray | None = None,
+         ) -> jnp.ndarray:
     """The stop test at the observed configuration (bool scalar).
 
     ``stop_test="gap"``: eq. (24), ``gap < 2 r_tar`` (paper). ``"encircled"`` (ours): the
@@ -143,7 +157,9 @@ def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Pa
     error is <= ``stop_axis_error`` (dropped when the posture term is off:
     ``posture_form="hinge"`` with ``K_atto = 0``); with a hold (``Options.hold_steps >
     0``) also a sideways opening below ``2 r_tar - hold_margin``. The eq. (24) gap, a conservative
-    stand-in for the opening, is not part of it.
+    stand-in for the opening, is not part of it. ``obstacle_clearance`` (ours; the
+    configuration's clearance from the obstacles besides the target, ``None``: none)
+    joins the clearances of ``metrics.encircled``.
     """
     if options.stop_test == "gap":
         return gap < 2 * jnp.asarray(target.radius)
@@ -155,4 +171,4 @@ def stop(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, params: Pa
     blocked = side.blocked
     if options.hold_steps > 0:  # a hold starts from a cage with some slack (hold_margin)
         blocked = blocked & (side.opening < 2 * target.radius - params.hold_margin)
-    return metrics.encircled(clearance, self_clearance, blocked) & posture_ok
+    return metrics.encircled(clearance, self_clearance, blocked, obstacle_clearance) & posture_ok

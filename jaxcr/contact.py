@@ -3,7 +3,8 @@
 The physical robot is a chain of rigid links, each a straight tube (a *capsule*: a
 segment of the backbone swept by a ball of radius ``r_CR``); the target is a *solid*
 body (a finite cylinder of radius ``r_tar`` and length ``L``; spheres and capsules for
-other obstacles). This module gives, for one configuration:
+other obstacles, with boxes and a scene's obstacles in ``jaxcr.obstacles``). This module
+gives, for one configuration:
 
 * ``backbone(robot, kin)``: ``(..., V, 3)`` the backbone's vertices (base, every joint
   centre and segment end, base to tip); link ``l`` is the segment ``[V_l, V_{l+1}]``;

@@ -107,7 +107,7 @@ def axial_escape(robot: Robot, kin: kinematics.Kinematics, target: tg.Target):
     return enclosure.axial_escape(contact.backbone(robot, kin), target, robot.r_cr)
 
 
-def encircled(swept_clearance, self_clearance, blocked):
+def encircled(swept_clearance, self_clearance, blocked, obstacle_clearance=None):
     """THE outcome of a plan (ours; every caller decides it here): the target is
     *encircled* when the whole swept path is clear of it (``swept_clearance >= 0``:
     the link tubes against the solid target, exact, between configurations too), the
@@ -117,5 +117,11 @@ def encircled(swept_clearance, self_clearance, blocked):
     configuration pass its clearance as ``swept_clearance``.
 
     It says nothing of escape along the axis: one wrap cannot block it
-    (``axial_escape``)."""
-    return (swept_clearance >= 0) & (self_clearance >= 0) & blocked
+    (``axial_escape``).
+
+    ``obstacle_clearance`` (ours): with obstacles besides the target
+    (``obstacles.Obstacles``), the swept path's certified clearance from them (or one
+    configuration's), which must be ``>= 0`` too: touching an obstacle is a collision.
+    ``None`` (no obstacles): not read."""
+    out = (swept_clearance >= 0) & (self_clearance >= 0) & blocked
+    return out if obstacle_clearance is None else out & (obstacle_clearance >= 0)

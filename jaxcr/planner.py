@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxcr import caging, contact, fields, kinematics, metrics, stepping, struct, vec
+from jaxcr import obstacles as ob
 from jaxcr import scene as sc
 from jaxcr import servicer as sv
 from jaxcr import target as tg
@@ -85,6 +86,11 @@ class PlanState:
       previous_base: the base's pose before the last move.
       max_cable_speed: the largest driving-cable speed of any move so far (m/s; eq. 4-6
         lengths, ``stepping.segment_cables``, over the period).
+      obstacle_links, obstacle_delta, obstacle_clearance, obstacle_swept: with obstacles
+        besides the target (``scene.obstacles``; ours), as ``links``, ``delta``,
+        ``min_clearance`` and ``swept_clearance`` against them (the motion bound the arm's
+        alone: they are static in the mount frame); ``None`` when the scene has none, so
+        the state, and the program, are those of a plan without obstacles.
     """
 
     q: jnp.ndarray
@@ -108,6 +114,10 @@ class PlanState:
     base: sv.Pose
     previous_base: sv.Pose
     max_cable_speed: jnp.ndarray
+    obstacle_links: jnp.ndarray | None = None
+    obstacle_delta: jnp.ndarray | None = None
+    obstacle_clearance: jnp.ndarray | None = None
+    obstacle_swept: jnp.ndarray | None = None
 
 
 class Outcome(NamedTuple):
@@ -125,8 +135,9 @@ class Outcome(NamedTuple):
       final_gap: ``||P_A P_E||`` at the final configuration (m).
       min_clearance: smallest link-to-target clearance over the plan (m).
       swept_clearance, self_clearance: as in ``PlanState``.
-      collided: the swept path may touch the target, or the arm itself
-        (``swept_clearance < 0`` or ``self_clearance < 0``).
+      collided: the swept path may touch the target, or the arm itself, or an obstacle
+        (``swept_clearance < 0`` or ``self_clearance < 0`` or
+        ``obstacle_swept_clearance < 0``).
       hit_limit: a step was cut by the joint limits.
       max_dq: largest single-step ``max |delta q|`` (rad).
       enveloping_angle: angle the grasping segments sweep around the axis (rad).
@@ -154,6 +165,11 @@ class Outcome(NamedTuple):
         with the base held (``servicer.momentum``; 0 with a fixed base or no move).
       max_cable_speed: as in ``PlanState`` (m/s).
       q: ``(2S,)`` final configuration (rad).
+      obstacle_clearance: the smallest clearance of the link tubes from the obstacles
+        besides the target over the plan's configurations (m, exact; ours; ``inf``: the
+        scene has none). Last, with a default, so outcomes built by hand need not name it.
+      obstacle_swept_clearance: a certified lower bound on it over the whole swept path
+        (m; as ``swept_clearance`` for the target; ``inf``: no obstacles).
     """
 
     status: jnp.ndarray
@@ -185,6 +201,8 @@ class Outcome(NamedTuple):
     momentum_residual: jnp.ndarray
     max_cable_speed: jnp.ndarray
     q: jnp.ndarray
+    obstacle_clearance: jnp.ndarray | float = float("inf")
+    obstacle_swept_clearance: jnp.ndarray | float = float("inf")
 
 
 class Observation(NamedTuple):
@@ -199,6 +217,8 @@ class Observation(NamedTuple):
       time: ``()`` the step's time ``t = step T`` (s).
       target: the target where it is at ``time`` (``scene.at``; as the scenario gives
         its axis, before ``fields.planning_target``; inertial frame).
+      obstacle_links: ``(n_links,)`` each link's clearance from the obstacles besides the
+        target (``obstacles.obstacle_link_clearances``; ``None``: the scene has none).
     """
 
     gap: jnp.ndarray
@@ -208,6 +228,7 @@ class Observation(NamedTuple):
     forces: fields.Forces
     time: jnp.ndarray
     target: tg.Target
+    obstacle_links: jnp.ndarray | None = None
 
 
 class Transition(NamedTuple):
@@ -230,6 +251,11 @@ class Transition(NamedTuple):
       base: the base's pose after the move (``servicer.advance``; unchanged with a
         fixed base).
       cable_speed: the move's largest driving-cable speed (m/s).
+      obstacle_swept: the move's certified swept bound from the obstacles (m;
+        ``stepping.Move.obstacle_swept``; ``inf`` with ``cap``); ``None``: no obstacles.
+      obstacle_delta: ``(n_links,)`` the arm's motion bound the next observation
+        certifies the move from the obstacles with (0 when ``obstacle_swept`` did);
+        ``None``: no obstacles.
     """
 
     q: jnp.ndarray
@@ -243,6 +269,8 @@ class Transition(NamedTuple):
     enclosed: jnp.ndarray
     base: sv.Pose
     cable_speed: jnp.ndarray
+    obstacle_swept: jnp.ndarray | None = None
+    obstacle_delta: jnp.ndarray | None = None
 
 
 World = tg.Target | sc.Scene
@@ -251,9 +279,17 @@ planning clock), or a ``Target`` that hovers (``scene.still``)."""
 
 
 def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
-    """A plan at ``q0`` that has not been observed yet (``target`` is not read)."""
+    """A plan at ``q0`` that has not been observed yet (of ``target`` only whether its
+    scene has obstacles is read: the state then tracks them, ``PlanState``)."""
     q0 = jnp.asarray(q0)
     dt = q0.dtype
+    n_l = contact.n_links(robot)
+    tracks = {}
+    if isinstance(target, sc.Scene) and sc.obstacles(target) is not None:
+        tracks = dict(obstacle_links=jnp.full((n_l,), jnp.inf, dt),
+                      obstacle_delta=jnp.zeros((n_l,), dt),
+                      obstacle_clearance=jnp.full((), jnp.inf, dt),
+                      obstacle_swept=jnp.full((), jnp.inf, dt))
     return PlanState(
         q=q0,
         step=jnp.zeros((), jnp.int32),
@@ -276,6 +312,7 @@ def init_state(robot: Robot, q0: jnp.ndarray, target: World) -> PlanState:
         base=sv.Pose.identity(dt),
         previous_base=sv.Pose.identity(dt),
         max_cable_speed=jnp.zeros((), dt),
+        **tracks,
     )
 
 
@@ -309,6 +346,13 @@ def physics(
     one-period reaction (``servicer.reaction``, the generalized Jacobian), with the
     attitude rows of ``Params.k_attitude``. Every move is scaled to the driving-cable
     speed limit (``stepping.cable_limit``, ``Params.max_cable_speed``).
+    With obstacles besides the target (``scene.obstacles``; ours) the link tubes'
+    exact clearances from them are observed too; they join the stop test's and the
+    hold's clearances, the caging objective's clearance rows (``caging.residuals``), the
+    slide and the backtracking (``stepping.slide``, ``stepping.backtrack``: a move must
+    be certified clear of them as of the target), and with ``cap`` the next
+    observation certifies the move from them with the arm's motion bound. The paper's
+    fields (eq. 27-34) do not see them.
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -334,19 +378,26 @@ def physics(
     links = contact.link_clearances(robot, kin, tgt)
     c = jnp.min(links)
     c_self = contact.self_clearance(robot, kin)
-    stop = caging.stop(robot, kin, tgt, params, options, g, c, c_self)
+    obstacles = sc.obstacles(world)  # None: none, and nothing of them is traced
+    o_links = c_obs = None
+    if obstacles is not None:
+        o_links = ob.obstacle_link_clearances(robot, kin, obstacles)
+        c_obs = jnp.min(o_links)
+    stop = caging.stop(robot, kin, tgt, params, options, g, c, c_self, c_obs)
     enclosed = stop
     if options.hold_steps > 0:
         enclosed = metrics.encircled(c, c_self, metrics.sideways(robot, kin, tgt,
-                                                                 options.n_grasp).blocked)
+                                                                 options.n_grasp).blocked,
+                                     c_obs)
     dq, f = fields.joint_increment(robot, q, seen, params, options, kin)
     if options.objective != "none":
         dq = dq + caging.joint_increment(robot, q, seen, params, options, step,
                                          _reaction_view(robot, world, pose, q, seen, params)
-                                         if free and options.reaction == "aware" else None)
+                                         if free and options.reaction == "aware" else None,
+                                         obstacles)
     escape = None
     if options.step_control == "slide":
-        dq, escape = stepping.slide(robot, q, kin, dq, seen, params)
+        dq, escape = stepping.slide(robot, q, kin, dq, seen, params, obstacles)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
     if options.hold_steps > 0:
         if free:  # the body's velocity at the key points, in the mount frame
@@ -369,15 +420,22 @@ def physics(
         return jnp.clip(x, -robot.q_max, robot.q_max) if options.joint_limits == "clip" else x
 
     hit = jnp.any(jnp.abs(q + delta) > robot.q_max)
+    o_bound = None
     if options.step_control == "cap":
         move = stepping.Move(limit(q + delta), jnp.zeros((), jnp.int32), jnp.zeros((), bool),
                              jnp.full((), jnp.inf, q.dtype))
-        bound = contact.motion_bound(robot, kin, move.q - q) + spread  # at the next look
+        arm = contact.motion_bound(robot, kin, move.q - q)
+        bound = arm + spread  # at the next look
+        if obstacles is not None:  # static: the arm's own motion only
+            move = move._replace(obstacle_swept=jnp.full((), jnp.inf, q.dtype))
+            o_bound = arm
     else:  # certified here; the next look adds only the end's clearance (a stall: the
         # target's motion towards the standing arm)
         move = stepping.backtrack(robot, q, kin, delta, links, after, options.backtracks,
-                                  limit, escape, spread)
+                                  limit, escape, spread, obstacles, o_links)
         bound = jnp.where(move.stalled, spread, jnp.zeros_like(links))
+        if obstacles is not None:  # certified (a stall: the arm stands still)
+            o_bound = jnp.zeros_like(links)
     moved = pose
     swept = move.swept
     if free:  # the base's reaction to the accepted move, and its share of the certificate
@@ -385,8 +443,9 @@ def physics(
                                                 spread, bound, options)
     cables = stepping.segment_cables(robot, q)
     speed = jnp.max(jnp.abs(stepping.segment_cables(robot, move.q) - cables)) / world.period
-    return Transition(move.q, hit, Observation(g, c, links, c_self, f, t, raw), stop,
-                      move.halvings, move.stalled, swept, bound, enclosed, moved, speed)
+    return Transition(move.q, hit, Observation(g, c, links, c_self, f, t, raw, o_links), stop,
+                      move.halvings, move.stalled, swept, bound, enclosed, moved, speed,
+                      move.obstacle_swept, o_bound)
 
 
 def _reaction_view(robot: Robot, world: sc.Scene, pose: sv.Pose, q: jnp.ndarray,
@@ -510,9 +569,26 @@ def observed_step(
                                    state.previous_base),
         max_cable_speed=jnp.where(moves, jnp.maximum(state.max_cable_speed, tr.cable_speed),
                                   state.max_cable_speed),
+        **_obstacle_tracks(state, tr, moves),
     )
     running = state.status == RUNNING
     return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), tr.observation
+
+
+def _obstacle_tracks(state: PlanState, tr: Transition, moves) -> dict:
+    """The ``PlanState`` obstacle fields after ``tr`` (``{}`` without obstacles): as
+    ``links``, ``delta``, ``min_clearance`` and ``swept_clearance`` for the target."""
+    o_links = tr.observation.obstacle_links
+    if o_links is None:
+        return {}
+    return dict(
+        obstacle_links=o_links,
+        obstacle_delta=jnp.where(moves, tr.obstacle_delta, 0.0),
+        obstacle_clearance=jnp.minimum(state.obstacle_clearance, jnp.min(o_links)),
+        obstacle_swept=jnp.minimum(
+            jnp.minimum(state.obstacle_swept, jnp.where(moves, tr.obstacle_swept, jnp.inf)),
+            contact.swept_clearance(state.obstacle_links, o_links, state.obstacle_delta)),
+    )
 
 
 def advance(
@@ -549,7 +625,9 @@ def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> 
     tgt = fields.planning_target(sv.view(state.base, raw) if free else raw, options)
     kin = kinematics.forward(robot, state.q)
     side = metrics.sideways(robot, kin, tgt, options.n_grasp)
-    encircled = metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked)
+    o_swept = state.obstacle_swept  # None: the scene has no obstacles
+    encircled = metrics.encircled(state.swept_clearance, state.self_clearance, side.blocked,
+                                  o_swept)
     started = state.encircled_at >= 0
     held = (encircled & started & ~state.hold_broken
             & (state.step - state.encircled_at >= options.hold_steps))
@@ -560,7 +638,7 @@ def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> 
         axis_error=metrics.axis_error(robot, kin, tgt, options.n_grasp),
         final_gap=metrics.gap(robot, kin, tgt, options),
         min_clearance=state.min_clearance,
-        collided=~((state.swept_clearance >= 0) & (state.self_clearance >= 0)),
+        collided=_collided(state),
         hit_limit=state.hit_limit,
         max_dq=state.max_dq,
         enveloping_angle=metrics.enveloping_angle(robot, kin, tgt, options.n_grasp),
@@ -584,7 +662,20 @@ def outcome(robot: Robot, state: PlanState, target: World, options: Options) -> 
                            else jnp.zeros((), state.q.dtype)),
         max_cable_speed=state.max_cable_speed,
         q=state.q,
+        obstacle_clearance=(jnp.full((), jnp.inf, state.q.dtype) if o_swept is None
+                            else state.obstacle_clearance),
+        obstacle_swept_clearance=(jnp.full((), jnp.inf, state.q.dtype) if o_swept is None
+                                  else o_swept),
     )
+
+
+def _collided(state: PlanState) -> jnp.ndarray:
+    """``Outcome.collided``: the swept path may touch the target, the arm itself, or
+    (with obstacles) an obstacle."""
+    collided = ~((state.swept_clearance >= 0) & (state.self_clearance >= 0))
+    if state.obstacle_swept is not None:
+        collided = collided | (state.obstacle_swept < 0)
+    return collided
 
 
 def momentum_residual(robot: Robot, state: PlanState, world: sc.Scene) -> jnp.ndarray:

@@ -82,9 +82,11 @@ def start_configurations(resolved: Resolved, rounds: np.ndarray,
 
 def round_scenes(resolved: Resolved, members: Sequence[ResolvedVariant],
                  ts: scenarios.TargetSet) -> list[Scene]:
-    """Each member's ``(R,)`` lane ``Scene`` of the rounds of ``ts``: their targets, and
-    the motion each member's ``world`` draws from the round's key (``worlds.scenes``)."""
-    return [worlds.scenes(v.world, resolved.config.seed, ts.round, ts.targets, resolved.dtype)
+    """Each member's ``(R,)`` lane ``Scene`` of the rounds of ``ts``: their targets, the
+    motion each member's ``world`` draws from the round's key and the config's
+    ``obstacles`` (``worlds.scenes``)."""
+    return [worlds.scenes(v.world, resolved.config.seed, ts.round, ts.targets, resolved.dtype,
+                          resolved.config.obstacles)
             for v in members]
 
 

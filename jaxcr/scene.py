@@ -7,6 +7,9 @@ observes the target where it is at ``t_k`` (``at``). Its fields may see it
 move against the target's own motion over the period (``speed_bound``). Every field is
 a leaf, so a sweep over tumble rates, drift speeds or periods is one more ``vmap``.
 
+Obstacles besides the target (``Scene.obstacles``, ours) are static in the arm's base
+frame: spheres, capsules and boxes (``jaxcr.obstacles``).
+
 A plain ``Target`` stands for the hovering target of the paper (``still``): static
 ``Motion``, ``T = PERIOD``, no lookahead. Static poses are the target's own values
 (``motion.pose``), so a hovering scene plans exactly what the target alone does.
@@ -19,6 +22,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from jaxcr import motion as mo
+from jaxcr import obstacles as ob
 from jaxcr import servicer as sv
 from jaxcr import struct, vec
 from jaxcr.target import Target
@@ -43,6 +47,9 @@ class Scene:
         it where it is.
       servicer: the mass model of the arm and its base (``jaxcr.servicer.Servicer``),
         read only with a free base (``Options.base = "free"``); ``None``: its defaults.
+      obstacles: static obstacles besides the target (``obstacles.Obstacles``: spheres,
+        capsules, boxes; ours), fixed in the arm's base (mount) frame; ``None`` (or none
+        of any kind): there are none, and no obstacle code is traced (``obstacles``).
     """
 
     target: Target
@@ -50,6 +57,7 @@ class Scene:
     period: jnp.ndarray
     lookahead: jnp.ndarray
     servicer: sv.Servicer | None = None
+    obstacles: ob.Obstacles | None = None
 
 
 def still(target: Target, period=PERIOD) -> Scene:
@@ -70,6 +78,13 @@ def servicer(scene: Scene) -> sv.Servicer:
     if scene.servicer is not None:
         return scene.servicer
     return sv.Servicer.make(dtype=scene.period.dtype)
+
+
+def obstacles(scene: Scene) -> ob.Obstacles | None:
+    """The scene's obstacles, or ``None`` when it has none (``obstacles.present``: decided
+    from the shapes, so it is static under ``jit`` and a scene without obstacles traces
+    exactly the program of one that has no such field)."""
+    return scene.obstacles if ob.present(scene.obstacles) else None
 
 
 def time(scene: Scene, step) -> jnp.ndarray:

@@ -12,6 +12,9 @@ down so that ``max |delta q| <= max_joint_step``. The other two forms are ours
   projected out (the step slides along the surface), then ``backtrack``, trying the
   direction that raises the clearance last.
 
+Obstacles besides the target (``obstacles.Obstacles``, ours) are certified and slid along
+the same way when a scene has them (``backtrack``'s and ``slide``'s ``obstacles``).
+
 One lane, pure ``jax.numpy``; all candidate steps are evaluated at once (no loop).
 """
 
@@ -23,6 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxcr import contact, kinematics, target as tg
+from jaxcr import obstacles as ob
 from jaxcr.params import Params
 from jaxcr.robot import Robot
 
@@ -37,12 +41,15 @@ class Move(NamedTuple):
       stalled: no candidate was accepted, so ``q`` is the current configuration.
       swept: a certified lower bound on the clearance along the move (m; ``inf`` where
         it is left to the next observation: ``cap`` and stalls).
+      obstacle_swept: the same bound for the obstacles besides the target
+        (``obstacles.Obstacles``; ours), ``None`` when there are none.
     """
 
     q: jnp.ndarray
     halvings: jnp.ndarray
     stalled: jnp.ndarray
     swept: jnp.ndarray
+    obstacle_swept: jnp.ndarray | None = None
 
 
 def cap(delta: jnp.ndarray, max_joint_step) -> jnp.ndarray:
@@ -82,7 +89,9 @@ def cable_limit(robot: Robot, q: jnp.ndarray, delta: jnp.ndarray, reach) -> jnp.
 def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: jnp.ndarray,
               links: jnp.ndarray, target: tg.Target, n: int,
               limit: Callable[[jnp.ndarray], jnp.ndarray],
-              escape: jnp.ndarray | None = None, spread=0.0) -> Move:
+              escape: jnp.ndarray | None = None, spread=0.0,
+              obstacles: ob.Obstacles | None = None,
+              obstacle_links: jnp.ndarray | None = None) -> Move:
     """The first acceptable of ``limit(q + delta / 2^i)``, i = 0..n, then (with ``escape``,
     ``(2S,)``) ``limit(q + escape / 2^j)``, j = 0..3.
 
@@ -103,6 +112,13 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
     the halvings are measured at the period's end only) the chain of the intervals between
     consecutive halvings, each ``contact.swept_clearance`` with its share of the full
     step's ``contact.motion_bound``: the same clearances, a finer subdivision.
+
+    With ``obstacles`` (ours; ``obstacles.Obstacles``, static in the mount frame, and
+    ``obstacle_links``: ``(n_links,)`` the link clearances from them at ``q``,
+    ``obstacles.obstacle_link_clearances``) a candidate must also pass the same test
+    against them: its swept bound from the obstacles (the arm's motion bound alone, no
+    ``spread``: they do not move; the chain over the halvings whenever the limits cut
+    no candidate) >= 0, or, from a ``q`` that already overlaps one, no deeper.
     """
     scale = 0.5 ** jnp.arange(n + 1, dtype=q.dtype)
     steps = scale[:, None] * delta[None, :]
@@ -110,7 +126,8 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
         esc = (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None] * escape[None, :]
         steps = jnp.concatenate([steps, esc], 0)
     cand = limit(q[None, :] + steps)  # (C, 2S)
-    c_links = contact.link_clearances(robot, kinematics.forward(robot, cand), target)  # (C, L)
+    c_kin = kinematics.forward(robot, cand)
+    c_links = contact.link_clearances(robot, c_kin, target)  # (C, L)
     swept = contact.swept_clearance(links[None, :], c_links,
                                     contact.motion_bound(robot, kin, cand - q[None, :]) + spread)
     # the chain over the halvings: interval i between candidates i + 1 and i (length
@@ -125,11 +142,26 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
     swept = jnp.concatenate([best, swept[n + 1:]])
     now = jnp.min(links)
     ok = (swept >= 0) | ((now < 0) & (jnp.min(c_links, -1) >= now))
+    o_swept = None
+    if obstacles is not None:  # the same test against the static obstacles (ours)
+        o_links = ob.obstacle_link_clearances(robot, c_kin, obstacles)  # (C, L)
+        arm = contact.motion_bound(robot, kin, cand - q[None, :])  # (the same as above)
+        o_swept = contact.swept_clearance(obstacle_links[None, :], o_links, arm)
+        o_half = o_links[: n + 1]
+        o_inner = contact.swept_clearance(o_half[1:], o_half[:-1], scale[1:, None] * full[None, :])
+        o_first = contact.swept_clearance(obstacle_links, o_half[n], scale[n] * full)
+        o_chain = jax.lax.cummin(jnp.concatenate([o_inner, o_first[None]]), reverse=True)
+        along = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1)
+        o_best = jnp.where(along, jnp.maximum(o_swept[: n + 1], o_chain), o_swept[: n + 1])
+        o_swept = jnp.concatenate([o_best, o_swept[n + 1:]])
+        o_now = jnp.min(obstacle_links)
+        ok = ok & ((o_swept >= 0) | ((o_now < 0) & (jnp.min(o_links, -1) >= o_now)))
     i = jnp.argmax(ok)
     stalled = ~jnp.any(ok)
     return Move(jnp.where(stalled, q, cand[i]),
                 jnp.where(stalled, cand.shape[0], i).astype(jnp.int32), stalled,
-                jnp.where(stalled, jnp.inf, swept[i]))
+                jnp.where(stalled, jnp.inf, swept[i]),
+                None if o_swept is None else jnp.where(stalled, jnp.inf, o_swept[i]))
 
 
 def follow(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, target: tg.Target,
@@ -155,7 +187,8 @@ def follow(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, target: tg.
 
 
 def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndarray,
-          target: tg.Target, params: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
+          target: tg.Target, params: Params,
+          obstacles: ob.Obstacles | None = None) -> tuple[jnp.ndarray, jnp.ndarray]:
     """``dq`` without the part that drives near key points into the target, and the
     escape direction; each ``(2S,)``.
 
@@ -165,10 +198,20 @@ def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndar
     ``grad_q d_i = J_i^T n_i``); when ``dq . G < 0`` the component of dq along G is
     removed. The escape direction is ``grad_q`` of the deepest key point's distance,
     scaled to ``max |.| = max_joint_step``.
+
+    With ``obstacles`` (ours) the key points' clearances from them join ``G`` with the
+    same weights (``obstacles.point_obstacles``), and the deepest key point is the deepest
+    from the target or an obstacle.
     """
     d, n = contact.point_clearance(robot, target, kin.key_points)
     w = jax.nn.relu(params.slide_margin - d) / params.slide_margin
-    g = kinematics.key_point_jacobian_transpose(robot, q, w[:, None] * n, kin)
+    push = w[:, None] * n
+    if obstacles is not None:
+        d_o, n_o = ob.point_obstacles(robot, obstacles, kin.key_points)
+        push = push + (jax.nn.relu(params.slide_margin - d_o) / params.slide_margin)[:, None] * n_o
+        nearer = d_o < d
+        d, n = jnp.where(nearer, d_o, d), jnp.where(nearer[:, None], n_o, n)
+    g = kinematics.key_point_jacobian_transpose(robot, q, push, kin)
     gg = jnp.sum(g * g)
     into = jnp.sum(dq * g)
     out = jnp.where((into < 0) & (gg > 1e-20), dq - into / jnp.maximum(gg, 1e-20) * g, dq)

@@ -14,6 +14,10 @@ round), MOTION_SALT)``, five uniforms ``u`` draw the rest:
 * ``u3, u4``: the drift direction, uniform on the sphere (``z = 2 u3 - 1``, azimuth
   ``2 pi u4``).
 
+Obstacles besides the target (a config's top-level ``obstacles`` list, ours) are the
+same in every round and lane: ``lane_obstacles`` turns the list into one lane's
+``obstacles.Obstacles`` (``None`` for an empty list), and ``scenes`` repeats it per lane.
+
 So the variants of a round see the same directions and, with the same ranges, the same
 rates (common random numbers), and a round's motion depends on (seed, round, its target,
 the world) only. The target's initial pose is the scenario's draw, unchanged
@@ -28,6 +32,7 @@ import numpy as np
 
 from jaxcr import scenarios
 from jaxcr.motion import Motion
+from jaxcr.obstacles import Obstacles
 from jaxcr.scene import Scene
 from jaxcr.servicer import Servicer
 from jaxcr.target import Target
@@ -49,6 +54,32 @@ class WorldSpec(Protocol):
     base_size: float  # m
     link_density: float  # kg/m^3
     link_wall: float  # m
+
+
+class ObstacleSpec(Protocol):
+    """What ``lane_obstacles`` reads of a config's ``Obstacle`` (m, rad; base frame)."""
+
+    kind: str  # sphere | capsule | box
+    centre: Sequence[float] | None  # sphere, box
+    radius: float | None  # sphere, capsule
+    start: Sequence[float] | None  # capsule
+    end: Sequence[float] | None  # capsule
+    half_extents: Sequence[float] | None  # box
+    rotation: Sequence[float] | None  # box: rotation vector (rad); None: axis-aligned
+
+
+def lane_obstacles(specs: Sequence[ObstacleSpec], dtype=np.float64) -> Obstacles | None:
+    """One lane's ``obstacles.Obstacles`` (numpy leaves) of a config's ``obstacles`` list
+    (``None`` when it is empty: the scenes then carry none, and plan exactly as without
+    the key)."""
+    if not specs:
+        return None
+    pick = lambda kind: [o for o in specs if o.kind == kind]  # noqa: E731
+    return Obstacles.make(
+        spheres=[(o.centre, o.radius) for o in pick("sphere")],
+        capsules=[(o.start, o.end, o.radius) for o in pick("capsule")],
+        boxes=[(o.centre, o.half_extents, (0.0, 0.0, 0.0) if o.rotation is None else o.rotation)
+               for o in pick("box")], dtype=dtype)
 
 
 def _draw(value, u: np.ndarray) -> np.ndarray:
@@ -87,15 +118,26 @@ def motions(world: WorldSpec, seed: int, rounds, targets: Target, dtype=np.float
                   density=np.full(len(rounds), world.density, dtype))
 
 
-def scenes(world: WorldSpec, seed: int, rounds, targets: Target, dtype=np.float64) -> Scene:
+def scenes(world: WorldSpec, seed: int, rounds, targets: Target, dtype=np.float64,
+           obstacles: Sequence[ObstacleSpec] = ()) -> Scene:
     """The lanes' ``Scene`` of each round (numpy leaves, leading axis ``R``): the
     scenario's targets at t = 0, their ``motions``, ``world.period``,
-    ``world.lookahead`` and the servicer's mass model (``servicer.Servicer``: read only
-    with a free base)."""
+    ``world.lookahead``, the servicer's mass model (``servicer.Servicer``: read only
+    with a free base) and the ``obstacles`` (the config's list, the same in every lane;
+    none: ``Scene.obstacles = None``)."""
     n = len(np.asarray(rounds))
     full = lambda x: np.full(n, x, dtype)  # noqa: E731
+    lane = lane_obstacles(obstacles, dtype)
+    tiled = None if lane is None else _tile(lane, n)
     return Scene(target=targets, motion=motions(world, seed, rounds, targets, dtype),
                  period=full(world.period), lookahead=full(world.lookahead),
                  servicer=Servicer(density=full(world.link_density), wall=full(world.link_wall),
                                    mass_ratio=full(world.mass_ratio),
-                                   base_size=full(world.base_size)))
+                                   base_size=full(world.base_size)),
+                 obstacles=tiled)
+
+
+def _tile(obs: Obstacles, n: int) -> Obstacles:
+    """``obs`` with a leading lane axis of ``n`` (numpy copies)."""
+    return Obstacles(**{f: np.repeat(np.asarray(getattr(obs, f))[None], n, 0)
+                        for f in obs.__dataclass_fields__})

@@ -27,6 +27,10 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     limits: {memory_gib: 4.0}   # refuse runs estimated to need more (jaxcr.preflight)
     distributed: {shards: null, cpus_per_shard: 1, gpus_per_shard: 0, retries: 2}  # --backend ray
     paper: {variant_name: {success_rate, axis_error, steps}}   # the paper's Table 3
+    obstacles: [{kind: sphere, centre: [x, y, z], radius: r},        # ours: static, base
+                {kind: capsule, start: [...], end: [...], radius: r},  # frame, m (default
+                {kind: box, centre: [...], half_extents: [hx, hy, hz],  # none)
+                 rotation: [rx, ry, rz]}]   # rotation vector, rad (default axis-aligned)
 
 ``paper`` holds the paper's Table 3 numbers; they are shown beside ours only when the run
 plans the paper's Table 3 scenario (``paper_applies``): otherwise the comparison would be
@@ -64,6 +68,7 @@ from jaxcr.config.models import (MAX_GRID_POINTS, MAX_TRAJECTORY_ROUNDS, Box, Co
 from jaxcr.config.resolve import (LATER_DEFAULTS, Resolved, ResolvedVariant, load,
                                   paper_applies, paper_values, resolve)
 from jaxcr.config.yamlfile import MAX_YAML_CHARS, MAX_YAML_NODES, parse_yaml, read_mapping
+from jaxcr.config.reference import reference
 from jaxcr.errors import ConfigError
 
 __all__ = ["LATER_DEFAULTS", "MAX_GRID_POINTS", "MAX_TRAJECTORY_ROUNDS", "MAX_YAML_CHARS", "MAX_YAML_NODES",
@@ -71,5 +76,6 @@ __all__ = ["LATER_DEFAULTS", "MAX_GRID_POINTS", "MAX_TRAJECTORY_ROUNDS", "MAX_YA
            "OptionsOverrides", "PaperRef", "ParamsOverrides", "PosFloat", "PosInt",
            "PresetName", "Range", "RobotOverrides", "Resolved", "ResolvedVariant", "Scenario",
            "Strict", "Trajectories", "Variant", "World", "WorldOverrides", "apply_overrides", "load", "paper_applies",
-           "paper_values", "parse", "parse_yaml", "read_mapping", "resolve", "validate_data",
+           "paper_values", "parse", "parse_yaml", "read_mapping", "reference", "resolve",
+           "validate_data",
            "variant_c0"]

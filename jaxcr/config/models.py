@@ -3,6 +3,9 @@
 ``parse`` reads a file (``yamlfile``), applies ``--set`` overrides and type-checks it as
 a ``Config`` (no cross-field checks, no jax arrays); ``jaxcr.config.resolve`` takes it
 from there. Every error is one ``ConfigError`` line.
+
+Length: one module because the models are one schema -- ``Config`` nests every section's
+model, and ``--set``, ``parse`` and the error rendering walk that one tree.
 """
 
 from __future__ import annotations
@@ -12,9 +15,11 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, create_model,
+                      field_validator)
 
 from jaxcr import presets, scenarios
+from jaxcr import robot as robot_mod
 from jaxcr.config.yamlfile import parse_yaml, read_mapping
 from jaxcr.errors import ConfigError, pydantic_message, show
 from jaxcr.params import CHOICES, Options, Params
@@ -79,12 +84,39 @@ class Scenario(Strict):
 
 
 class RobotOverrides(Strict):
-    """Overrides of ``jaxcr.robot.Robot``'s numeric fields (m, rad)."""
+    """The robot's geometry (``jaxcr.robot.Robot``; m, rad): a key left out keeps the
+    paper's value. Top level only: every variant plans with the same robot. Bounds (the
+    constants of ``jaxcr.robot``; docs/MODEL.md, "A robot of your own"):
 
-    q_max: Optional[PosFloat] = None
-    r_cr: Optional[PosFloat] = None
-    cable_hole_radius: Optional[PosFloat] = None
-    disk_spacing: Optional[PosFloat] = None
+    ``link_lengths``: ``[h0, h1, ..., hJ]`` of one segment, 2 .. 9 lengths (``J = 1 .. 8``
+    Hooke joints per segment), each in [1 mm, 10 m], the joints equally spaced
+    (``h1 = ... = h_{J-1} = 2 h0 = 2 hJ``, ``Robot.equally_spaced``: the grasping geometry
+    of eq. 23-26 assumes it). ``n_segments``: 3 .. 16, and at least ``n_grasp + 1`` for
+    ``scenario.r_tar`` (eq. 23 gives ``n_grasp >= 2``; the planner needs a delivery
+    segment). ``key_points_per_segment``: 1 .. 300. ``q_max``: in (0, pi/2] rad.
+    ``r_cr``: in [0.1 mm, h0]. ``cable_hole_radius``: in [0.1 mm, r_cr].
+    ``disk_spacing``: in [0.1 mm, the joint spacing 2 h0]. The bounds that join two keys
+    (and ``n_grasp``) are checked by ``resolve``, naming the key that was set.
+
+    ``link_lengths``, ``n_segments`` and ``key_points_per_segment`` came later: left out,
+    they leave a config's digest as it was (``resolve.LATER_ROBOT_KEYS``).
+    """
+
+    link_lengths: Optional[list[Finite]] = None
+    n_segments: Optional[int] = None
+    key_points_per_segment: Optional[int] = None
+    q_max: Optional[Finite] = None
+    r_cr: Optional[Finite] = None
+    cable_hole_radius: Optional[Finite] = None
+    disk_spacing: Optional[Finite] = None
+
+    @field_validator("*")
+    @classmethod
+    def _bounds(cls, value, info):
+        problem = None if value is None else robot_mod.bound_problem(info.field_name, value)
+        if problem:
+            raise ValueError(problem)
+        return value
 
 
 def _options_model() -> type[BaseModel]:
@@ -197,6 +229,69 @@ class Variant(Strict):
     world: WorldOverrides = WorldOverrides()
 
 
+#: The most obstacles a config may list (each is compared with every link at every
+#: candidate step; their number does not change the compiled program's size).
+MAX_OBSTACLES = 256
+#: The largest coordinate or size (m) of an obstacle: the arm reaches about 1 m.
+MAX_OBSTACLE_REACH = 100.0
+#: The keys of each obstacle kind (``kind`` besides): required, then optional.
+OBSTACLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "sphere": (("centre", "radius"), ()),
+    "capsule": (("start", "end", "radius"), ()),
+    "box": (("centre", "half_extents"), ("rotation",)),
+}
+
+
+class Obstacle(Strict):
+    """A static obstacle besides the target (ours; docs/MODEL.md "Obstacles (ours)"), in
+    the arm's base frame (m): ``{kind: sphere, centre, radius}``, ``{kind: capsule,
+    start, end, radius}`` (the core segment's ends) or ``{kind: box, centre,
+    half_extents, rotation}`` (``rotation``: a rotation vector, axis times angle in rad,
+    that turns the base frame's axes onto the box's; left out: ``[0, 0, 0]``,
+    axis-aligned). Coordinates within +-``MAX_OBSTACLE_REACH`` m, sizes positive and at
+    most that. Which keys a kind takes is checked by ``resolve`` (``OBSTACLE_KEYS``)."""
+
+    kind: Literal["sphere", "capsule", "box"]
+    centre: Optional[list[Finite]] = None
+    radius: Optional[Finite] = None
+    start: Optional[list[Finite]] = None
+    end: Optional[list[Finite]] = None
+    half_extents: Optional[list[Finite]] = None
+    rotation: Optional[list[Finite]] = None
+
+    @field_validator("centre", "start", "end")
+    @classmethod
+    def _point(cls, value):
+        if value is not None and (len(value) != 3
+                                  or not all(abs(x) <= MAX_OBSTACLE_REACH for x in value)):
+            raise ValueError(f"expected a point [x, y, z] (m, each within "
+                             f"+-{MAX_OBSTACLE_REACH:g})")
+        return value
+
+    @field_validator("radius")
+    @classmethod
+    def _radius(cls, value):
+        if value is not None and not 0 < value <= MAX_OBSTACLE_REACH:
+            raise ValueError(f"expected a positive number (m, at most {MAX_OBSTACLE_REACH:g})")
+        return value
+
+    @field_validator("half_extents")
+    @classmethod
+    def _half(cls, value):
+        if value is not None and (len(value) != 3
+                                  or not all(0 < x <= MAX_OBSTACLE_REACH for x in value)):
+            raise ValueError(f"expected 3 positive numbers [hx, hy, hz] (m, each at most "
+                             f"{MAX_OBSTACLE_REACH:g})")
+        return value
+
+    @field_validator("rotation")
+    @classmethod
+    def _rotation(cls, value):
+        if value is not None and (len(value) != 3 or not all(abs(x) <= 10 for x in value)):
+            raise ValueError("expected a rotation vector [rx, ry, rz] (rad, each within +-10)")
+        return value
+
+
 class Engine(Strict):
     """Scheduling (``jaxcr.engine.Settings``), devices, the compilation cache, CPU code.
 
@@ -302,6 +397,7 @@ class Config(Strict):
     limits: Limits = Limits()
     distributed: Distributed = Distributed()
     paper: dict[str, PaperRef] = {}
+    obstacles: Annotated[list[Obstacle], Field(max_length=MAX_OBSTACLES)] = []
 
 
 _SPECIAL_KEYS = {("options", "n_grasp"):
@@ -384,9 +480,13 @@ def parse(path: str | Path, overrides: list[str] = (), model: type[Config] = Con
 
 
 def top_c0(config: Config) -> tuple[float, ...]:
-    """The top-level start configuration (rad): ``c0``, else the scenario kind's C0
-    (``scenarios.default_c0``)."""
-    return tuple(config.c0) if config.c0 is not None else scenarios.default_c0(config.scenario.kind)
+    """The top-level start configuration (rad): ``c0``, else the scenario kind's C0 for
+    the config's number of segments (``scenarios.default_c0``: the paper's C0 for 4)."""
+    if config.c0 is not None:
+        return tuple(config.c0)
+    n = config.robot.n_segments
+    return scenarios.default_c0(config.scenario.kind,
+                                robot_mod.Robot().n_segments if n is None else n)
 
 
 def variant_c0(config: Config, index: int) -> tuple[float, ...]:

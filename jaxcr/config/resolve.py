@@ -20,11 +20,11 @@ import numpy as np
 from pydantic import BaseModel
 
 from jaxcr import grasping, presets, runtime, scenarios
-from jaxcr.config.models import (MAX_GRID_POINTS, MAX_HOLD_STEPS, Config, PaperRef, World,
-                                 parse, top_c0, variant_c0)
+from jaxcr.config.models import (MAX_GRID_POINTS, MAX_HOLD_STEPS, OBSTACLE_KEYS, Config,
+                                 PaperRef, World, parse, top_c0, variant_c0)
 from jaxcr.errors import ConfigError, show, suggest
 from jaxcr.params import Options, Params
-from jaxcr.robot import Robot
+from jaxcr.robot import Robot, design_problem
 
 
 
@@ -37,6 +37,12 @@ LATER_DEFAULTS: dict[str, dict[str, Any]] = {
     "world": {"base": "fixed", "mass_ratio": 20.0, "base_size": 1.0, "link_density": 2700.0,
               "link_wall": 0.003},
 }
+
+
+#: ``robot:`` keys added after result folders existed: left out of the digest while unset
+#: (``None``), so a config that does not set them keeps its digest. (The resolved
+#: ``Robot`` in ``ResolvedVariant.to_dict`` always had them.)
+LATER_ROBOT_KEYS = ("link_lengths", "n_segments", "key_points_per_segment")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,6 +229,34 @@ def _round_count(config: Config) -> int:
     return n
 
 
+def _robot(config: Config) -> Robot:
+    """The ``Robot`` of ``config.robot`` (the paper's where a key is left out), checked
+    across its keys (one-key bounds: ``models.RobotOverrides``); a ``ConfigError`` names
+    the key that was set (the first of the pair when both were)."""
+    own = config.robot.model_dump(exclude_none=True)
+    if "link_lengths" in own:
+        own["link_lengths"] = tuple(float(h) for h in own["link_lengths"])
+    robot = Robot(**own)
+    problem = design_problem(robot, set(own))
+    if problem:
+        raise ConfigError(f"robot.{problem[0]}", problem[1])
+    return robot
+
+
+def _check_segments(config: Config, robot: Robot) -> None:
+    """``robot.n_segments`` (when set): at least ``n_grasp + 1``, eq. (23) for
+    ``scenario.r_tar`` (the grasping segments and a delivery segment before them)."""
+    if config.robot.n_segments is None:
+        return
+    r_tar = config.scenario.r_tar
+    need = grasping.n_grasp(robot.replace(n_segments=10**6), r_tar)  # eq. (23) alone
+    if robot.n_segments < need + 1:
+        raise ConfigError("robot.n_segments", f"expected at least n_grasp + 1 = {need + 1} "
+                          f"segments (eq. 23 gives n_grasp = {need} grasping segments for "
+                          f"scenario.r_tar = {r_tar:g} m, and the planner needs a delivery "
+                          f"segment before them), got {robot.n_segments}")
+
+
 def _check_c0(robot: Robot, c0: tuple[float, ...], path: str) -> None:
     """``c0``: one angle per joint, each within the joint limit (``path`` names it)."""
     if len(c0) != robot.n_q:
@@ -247,6 +281,7 @@ def _check_geometry(config: Config, robot: Robot, c0: tuple[float, ...]) -> int:
     for axis in ("x", "y", "z"):
         _check_range(f"scenario.box.{axis}", getattr(sc.box, axis))
     _check_range("scenario.axis_angle", sc.axis_angle)
+    _check_segments(config, robot)
     lo, hi = grasping.r_tar_range(robot)
     if not lo <= sc.r_tar <= hi:
         raise ConfigError(
@@ -323,6 +358,24 @@ def _world(config: Config, index: int) -> World:
     return world
 
 
+def _check_obstacles(config: Config) -> None:
+    """Each obstacle has the keys of its kind (``models.OBSTACLE_KEYS``) and no other;
+    ``ConfigError`` naming the key."""
+    for i, o in enumerate(config.obstacles):
+        required, optional = OBSTACLE_KEYS[o.kind]
+        keys = " and ".join(", ".join(required).rsplit(", ", 1))
+        keys += f" (and {', '.join(optional)})" if optional else ""
+        given = o.model_dump(exclude_none=True)
+        for key in required:
+            if key not in given:
+                raise ConfigError(f"obstacles.{i}.{key}", f"missing required key (a {o.kind} "
+                                  f"has {keys})")
+        for key in given:
+            if key != "kind" and key not in required + optional:
+                raise ConfigError(f"obstacles.{i}.{key}", f"not a key of a {o.kind} (a "
+                                  f"{o.kind} has {keys}), got {show(given[key])}")
+
+
 def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: str) -> str:
     """sha256 of what decides the rows; ``limits`` (what a run may cost) and
     ``distributed`` (where it runs) do not, so a run started under one limit or on one
@@ -333,9 +386,14 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
         exclude["scenario"] = {"invalid_starts"}
     if config.world == World():  # hovering: runs from before the world keep their digest
         exclude["world"] = True
+    if not config.obstacles:  # none: runs from before obstacles keep their digest
+        exclude["obstacles"] = True
     if all(not v.world.model_dump(exclude_none=True) for v in config.variants):
         exclude["variants"] = {"__all__": {"world"}}
     dump = config.model_dump(mode="python", exclude=exclude)
+    for key in LATER_ROBOT_KEYS:  # unset later robot keys: as before they existed
+        if dump["robot"].get(key, 0) is None:
+            del dump["robot"][key]
     for world in [dump.get("world")] + [v.get("world") for v in dump.get("variants", [])]:
         for key, value in LATER_DEFAULTS["world"].items():  # as before they existed
             if world is not None and world.get(key, value) in (value, None):
@@ -356,9 +414,10 @@ def resolve(config: Config) -> Resolved:
     problem): the one object a run is made from."""
     _check_names(config)
     n_rounds = _round_count(config)
-    robot = Robot(**config.robot.model_dump(exclude_none=True))
+    robot = _robot(config)
     c0 = top_c0(config)
     n_grasp = _check_geometry(config, robot, c0)
+    _check_obstacles(config)
     variants = _variants(config, robot, n_grasp)
     precision = runtime.effective_precision(config.precision)
     return Resolved(config, robot, variants, n_rounds, c0, precision,

@@ -78,7 +78,7 @@ mass_ratio        float  base mass over the arm's (world.mass_ratio; inf: a fixe
 success           bool   the stop test stopped the plan: the paper's ||P_A P_E|| < 2 r_tar (eq.
                          24), or with stop_test=encircled the encircled test (ours)
 collision_free    bool   success and not collided: the whole swept path clear of the solid
-                         target and of the arm itself
+                         target, of the arm itself and of the obstacles (if any)
 status            str    running / success / step_limit / non_finite (trajectories: the verdict
                          on seeing that row, running until the last)
 steps             int    planning steps (eq. 35 updates)
@@ -86,16 +86,16 @@ axis_error        float  xi_err,ave of eq. (36) at the final configuration
 final_gap         float  ||P_A P_E|| at the final configuration (m)
 min_clearance     float  smallest clearance of the link tubes from the solid target over the
                          plan's configurations (m, exact)
-collided          bool   swept_clearance < 0 or self_clearance < 0: the swept path may touch the
-                         target, or the arm itself
+collided          bool   swept_clearance < 0 or self_clearance < 0 or obstacle_swept_clearance <
+                         0: the swept path may touch the target, the arm itself or an obstacle
 hit_limit         bool   a step was cut by the joint limits
 max_dq            float  largest single-step max |delta q| (rad)
 enveloping_angle  float  angle the grasping segments sweep around the axis (rad)
 enclosed          bool   enveloping_angle > pi (Section 3.2)
 plane_offset      float  mean axial offset of the grasping segments from O_tar (m)
 encircled         bool   the outcome (metrics.encircled): the swept path clear of the solid
-                         target and of the arm itself, and the final grasping segments block the
-                         target's sideways escape (blocked)
+                         target, of the arm itself and of the obstacles (if any), and the final
+                         grasping segments block the target's sideways escape (blocked)
 held              bool   the stop test held, and every configuration of the hold after it
                          (world.hold) encircled the moving target, and the plan is encircled
                          (no hold: success and encircled)
@@ -108,6 +108,11 @@ swept_clearance   float  certified lower bound on the clearance over the whole s
                          and motion between configurations included (m)
 self_clearance    float  smallest clearance between link tubes that share no joint over the
                          plan's configurations (m; < 0: self-contact)
+obstacle_clearance float smallest clearance of the link tubes from the obstacles besides the
+                         target (config obstacles; ours) over the plan's configurations (m,
+                         exact; inf: no obstacles)
+obstacle_swept_clearance float certified lower bound on the clearance from the obstacles over the
+                         whole swept path (m; inf: no obstacles; < 0: may touch one)
 opening           float  narrowest opening (m) the target would pass to leave the final grasping
                          segments sideways (inf: they do not wind around it)
 blocked           bool   opening < 2 r_tar and the grasping segments alongside the target: its
@@ -166,7 +171,8 @@ RUN_LAYOUT = ("variant", "round", "seed", "label", "target_x", "target_y", "targ
               "axis_angle", "r_tar", "target_length", "rejected_draws", "tumble_rate",
               "drift_speed", "base", "mass_ratio", "success", "collision_free", "encircled", "held", "status",
               "steps", "time_to_encircle", "axis_error", "final_gap",
-              "min_clearance", "swept_clearance", "self_clearance", "collided", "hit_limit",
+              "min_clearance", "swept_clearance", "self_clearance", "obstacle_clearance",
+              "obstacle_swept_clearance", "collided", "hit_limit",
               "max_dq", "enveloping_angle", "enclosed", "plane_offset", "opening", "blocked",
               "axial_escape", "start_clearance", "exit_clearance", "backtracks", "stalls",
               "relative_speed", "base_attitude_change", "base_displacement",
@@ -275,6 +281,8 @@ def outcome_rows(seed: int, variant: str, ts: scenarios.TargetSet, out: pl.Outco
         "status": [pl.STATUS_NAMES[int(s)] for s in out.status],
         "steps": out.steps, "axis_error": out.axis_error, "final_gap": out.final_gap,
         "min_clearance": out.min_clearance, "swept_clearance": swept, "self_clearance": self_c,
+        "obstacle_clearance": out.obstacle_clearance,
+        "obstacle_swept_clearance": out.obstacle_swept_clearance,
         "collided": out.collided, "hit_limit": out.hit_limit,
         "max_dq": out.max_dq, "enveloping_angle": angle, "enclosed": angle > math.pi,
         "plane_offset": out.plane_offset, "opening": out.opening, "blocked": out.blocked,
