@@ -6,7 +6,8 @@ contract; this module only makes sure every file appears whole or not at all.
 Layout of an output directory::
 
     .lock                    held (flock) by the one process writing the folder, while it does
-    manifest.json            config hash + finished parts (rows, sha256), rewritten atomically
+    manifest.json            config hash + finished parts (rows, sha256) + the run's metadata
+                             (its config: ``--resume --out DIR`` alone), rewritten atomically
     shards/shard-0001-of-0003.json  a shard's manifest instead (``jaxcr.shards``): the same
                              keys plus its shard, the run's metadata and code version
     shards/.lock-0001-of-0003        held by the process running that shard
@@ -174,9 +175,13 @@ CODE_KEYS = ("jaxcr_version", "git_commit", "git_dirty")
 def new_manifest(config_hash: str, n_parts: int, shard: tuple[int, int] | None = None,
                  metadata: dict | None = None) -> dict:
     """An empty manifest for a run of ``n_parts`` parts: ``config_hash``, ``n_parts``,
-    ``parts`` (index -> file, rows, sha256), ``complete``. A shard's also holds ``shard``
-    ``[index, count]``, the run's ``metadata`` and its ``code`` (``CODE_KEYS``)."""
+    ``parts`` (index -> file, rows, sha256), ``complete``, and the run's ``metadata`` when
+    given (``results.describe``: its config, so ``--resume --out DIR`` alone can rerun it
+    before ``runs.parquet`` exists). A shard's also holds ``shard`` ``[index, count]`` and
+    its ``code`` (``CODE_KEYS``)."""
     manifest = {"config_hash": config_hash, "n_parts": n_parts, "parts": {}, "complete": False}
+    if metadata is not None:
+        manifest["metadata"] = metadata
     if shard is not None:
         meta = metadata or {}
         manifest.update(shard=list(shard), metadata=meta,

@@ -3,23 +3,45 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import signal
 import sys
 import time
 from pathlib import Path
 
-from jaxcr import cli, runtime, storage
+from jaxcr import cli, presets, runtime, storage
 from jaxcr import config as cfg
 from jaxcr.errors import UserError
 from jaxcr.tune.loop import RayPopulation, run
 from jaxcr.tune.space import TuneConfig, check
 
 
-def _parser() -> argparse.ArgumentParser:
-    doc = importlib.import_module("jaxcr.tune").__doc__  # the package's usage
-    p = cli.Parser(prog="python -m jaxcr.tune", description=doc.split("\n\n")[0])
-    p.add_argument("config", help="YAML tune config (see configs/tune_*.yaml)")
+def _epilog(prog: str) -> str:
+    return cli.epilog(
+        cli.wrap("CONFIG is a tune config: an experiment config (jaxcr run) plus a tune: "
+                 "section (objective, iterations, population, rounds, search: the Params "
+                 "leaves and their ranges, weights, evaluation). It is a YAML file or the "
+                 "name of a shipped one (tune_smoke, tune_enveloping, ...: jaxcr configs "
+                 "lists them; an existing path is read first). The output folder is "
+                 "results/<name>/ unless --out says otherwise: history.parquet, the "
+                 "learning curve, tuned.yaml (an experiment config with the tuned values) "
+                 "and the held-out evaluation of the start and the tuned values."),
+        cli.presets_section(presets.DESCRIPTIONS),
+        cli.examples((f"{prog} tune_smoke --out /tmp/tune", "2 iterations, seconds"),
+                     (f"{prog} tune_enveloping", "-> results/tune_enveloping/"),
+                     (f"{prog} tune_enveloping --resume", "continue from the last iteration"),
+                     ("jaxcr run results/tune_enveloping/tuned.yaml",
+                      "reproduce its tuned evaluation")),
+        cli.wrap("exit status: 0 done; 2 bad input; 130/143 interrupted (the last finished "
+                 "iteration is kept: rerun with --resume)."),
+        cli.wrap(cli.CONFIG_REFERENCE))
+
+
+def _parser(prog: str = "python -m jaxcr.tune") -> argparse.ArgumentParser:
+    p = cli.Parser(prog=prog, epilog=_epilog(prog),
+                   description="Tune planner parameters with evolution strategies (PGPE, "
+                               "batched through the experiment's own lane batching).")
+    p.add_argument("config", metavar="CONFIG",
+                   help="YAML tune config or shipped name (configs/tune_*.yaml)")
     p.add_argument("--out", help="output directory (default: results/<name>/)")
     p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a config value, YAML syntax (repeatable)")
@@ -30,11 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point; returns the exit status."""
-    args = _parser().parse_args(argv)
+def main(argv: list[str] | None = None, prog: str = "python -m jaxcr.tune") -> int:
+    """CLI entry point (``prog``: the name ``--help`` shows); returns the exit status."""
+    args = _parser(prog).parse_args(argv)
     try:
-        config = cfg.parse(args.config, args.set, model=TuneConfig)
+        config = cfg.parse(cli.config_path(args.config), args.set, model=TuneConfig)
         runtime.configure_engine(config.precision, config.engine)
         resolved = cfg.resolve(config)
         check(resolved)
