@@ -4,7 +4,7 @@ configs, load result folders. ``import jaxcr`` exposes these functions at the to
 ```python
 import jaxcr
 
-p = jaxcr.plan(centre=(0.30, 0.05, 0.35), axis_angle=0.8)       # r_tar 0.12, paper_best
+p = jaxcr.plan(centre=(0.30, 0.05, 0.35), axis_angle=0.8)       # r_tar 0.12, enveloping
 p.runs.loc[0, ["status", "steps", "axis_error", "collision_free"]]
 r = jaxcr.rollout(centre=(0.30, 0.05, 0.35), axis_angle=0.8)
 r.trajectories                        # one row per step: row k = after k updates of eq. (35)
@@ -31,6 +31,7 @@ Conventions (the same as the experiment CLI's, so the numbers agree):
 * Bad input raises ``errors.ConfigError`` (a ``ValueError``) whose text is one line
   naming the argument, as the CLI's errors do; so does a step length whose first update
   would move a joint beyond its whole range (``preflight``).
+* A call that compiles says so in a line on stderr (``engine.compile_notice``, ``quiet``).
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ class Plans:
         (``results.run_columns``, documented in ``results.COLUMN_DOCS``): ``round`` is
         the lane index ``0 .. N-1``, ``variant`` the ``name`` given, ``status`` a name
         (``"success"``, ``"step_limit"`` or ``"non_finite"``), ``steps`` the number of
-        eq. (35) updates, ``q_1x .. q_4y`` the final configuration (rad).
+        eq. (35) updates, ``q_1x .. q_Sy`` the final configuration (rad; ``S =
+        robot.n_segments``, 4 for the paper's robot).
         ``axis_angle`` is NaN for an ``axis`` that is not horizontal.
       trajectories: ``rollout`` only (else ``None``): the columns of
         ``trajectories.parquet`` (``results.trajectory_columns``), one row per lane and
@@ -110,6 +112,26 @@ class Plans:
         kwargs.setdefault("title", f"{row['variant']}, lane {lane}: {row['status']}")
         return figures.fig_motion(self.robot, self.trajectory(lane), self.target(lane),
                                   options=self.options, **kwargs)
+
+    def export(self, path: str | Path, lane: int = 0, format: str | None = None) -> Path:
+        """Write one lane's plan step by step to ``path`` (``rollout`` results only): CSV,
+        or JSON with the robot, units and target (``format``: ``"csv"`` / ``"json"``,
+        default from the suffix). One row per step: ``step``, ``time``, ``q``, the
+        backbone's joint centres and segment ends, the end pose (position, quaternion,
+        rotation matrix), the cable lengths of eq. (4)-(6) (``jaxcr.export``). Returns
+        the path."""
+        from jaxcr import export
+
+        if not 0 <= lane < len(self.runs):
+            raise ConfigError("lane", f"expected 0 .. {len(self.runs) - 1}, got {lane}")
+        kind = export.file_format(path, format, what="path")
+        steps, run = self.trajectory(lane), self.runs.iloc[lane].to_dict()
+        target = {**export.target_info(run, steps),
+                  "axis": np.asarray(self.target(lane).axis, np.float64).tolist()}
+        rows = export.table(self.robot, steps)
+        meta = export.document(self.robot, rows, variant=str(run["variant"]), round_=lane,
+                               target=target, status=str(run["status"]))
+        return export.write(path, rows, meta, kind)
 
 
 # ------------------------------------------------------------------------------ inputs
@@ -173,6 +195,21 @@ def _plain(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
+def _robot_data(robot: Mapping[str, Any] | None) -> dict:
+    """``robot=`` as the config's ``robot:`` section: numpy numbers as Python ones, a
+    sequence or array (``link_lengths``) as a list of them."""
+    if robot is not None and not isinstance(robot, Mapping):
+        raise ConfigError("robot", f"expected a mapping of Robot fields (e.g. "
+                                   f"{{'n_segments': 5}}), got {type(robot).__name__}")
+    out = {}
+    for key, value in (robot or {}).items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            value = [_plain(x) for x in (value.tolist() if isinstance(value, np.ndarray)
+                                         else value)]
+        out[key] = _plain(value)
+    return out
+
+
 def _split_params(params: Mapping[str, Any] | None) -> tuple[dict, dict]:
     """``params`` as (scalar overrides for the config, per-lane ``(N,)`` arrays)."""
     scalars, arrays = {}, {}
@@ -227,7 +264,7 @@ def _resolve(n: int, *, r_tar, target_length, preset, options, params, robot, c0
                 "scenario": {"kind": "box", "r_tar": _plain(r_tar),
                              "target_length": _plain(target_length)},
                 "c0": None if c0 is None else [float(q) for q in np.ravel(c0)],
-                "robot": {k: _plain(x) for k, x in (robot or {}).items()}, "preset": preset,
+                "robot": _robot_data(robot), "preset": preset,
                 "options": {k: _plain(x) for k, x in (options or {}).items()},
                 "params": scalar_params, "variants": [{"name": name}]}
         try:
@@ -275,10 +312,10 @@ def _target_set(c, a, angle, r_tar, length, dtype) -> scenarios.TargetSet:
 
 
 def _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params, robot,
-           c0, precision, name, record: bool) -> Plans:
+           c0, precision, name, record: bool, quiet: bool = False) -> Plans:
     v, lanes, c, a, angle, n = _setup(centre, axis_angle, axis, r_tar, target_length, preset,
                                       options, params, robot, c0, precision, name)
-    with runtime.scope(precision):
+    with runtime.scope(precision), engine.compile_notice(preset, v.options, n, quiet):
         dtype = np.float64 if runtime.effective_precision(precision) == "float64" else np.float32
         ts = _target_set(c, a, angle, r_tar, target_length, dtype)
         pars = v.params.replace(**lanes).broadcast(n, dtype)
@@ -298,10 +335,10 @@ def _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, para
 
 
 def plan(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
-         target_length: float = scenarios.TARGET_LENGTH, preset: str = "paper_best",
+         target_length: float = scenarios.TARGET_LENGTH, preset: str = "enveloping",
          options: Mapping[str, Any] | None = None, params: Mapping[str, Any] | None = None,
-         robot: Mapping[str, float] | None = None, c0: Sequence[float] | None = None,
-         precision: str = "float64", name: str | None = None) -> Plans:
+         robot: Mapping[str, Any] | None = None, c0: Sequence[float] | None = None,
+         precision: str = "float64", name: str | None = None, quiet: bool = False) -> Plans:
     """Plan one or many targets with the IAPF planner; returns ``Plans`` (``runs``: one
     row per lane).
 
@@ -312,34 +349,46 @@ def plan(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
       axis: ``(3,)`` or ``(N, 3)`` target axis (normalised here).
       r_tar: target radius (m); ``n_grasp`` follows from it by eq. (23).
       target_length: cylinder length (m; the paper gives none).
-      preset: a name in ``jaxcr.presets.PRESETS`` (``literal``, ``paper_best``, ``physical``).
+      preset: a name in ``jaxcr.presets.PRESETS``. ``"enveloping"`` (default, ours) is
+        the planner that pre-grasps: it encircles the target without touching it.
+        ``"paper_best"`` is the reading of the paper that best reproduces Table 3 (its
+        plans pass through the target: ``collision_free`` is false in nearly every
+        round), ``"literal"`` every equation as printed, ``"physical"`` our
+        collision-aware variant of the paper's fields (``presets.DESCRIPTIONS``).
       options: overrides of ``Options`` fields (``n_grasp`` excepted), e.g.
         ``{"max_steps": 300}``.
       params: overrides of ``Params`` fields; each a scalar or an ``(N,)`` array (a sweep),
         e.g. ``{"k_atto": 0.0}`` or ``{"k_atto": np.linspace(0, 4, 5)}``.
-      robot: overrides of ``Robot``'s numeric fields, e.g. ``{"q_max": 1.0}``.
-      c0: ``(2S,)`` start configuration (rad; default the paper's spatial C0).
+      robot: the robot's geometry, the config's ``robot:`` keys (``Robot``'s fields; a
+        key left out keeps the paper's value), e.g. ``{"q_max": 1.0}`` or
+        ``{"n_segments": 5, "link_lengths": [0.05, 0.1, 0.1, 0.05]}``; bounds in
+        ``config.RobotOverrides`` (docs/MODEL.md, "A robot of your own").
+      c0: ``(2S,)`` start configuration (rad; default the paper's spatial C0, for
+        ``S != 4`` segments its pattern repeated: ``scenarios.default_c0``).
       precision: ``"float64"`` (default, as the CLI) or ``"float32"``.
       name: the ``variant`` column (default: the preset's name).
+      quiet: no line ``jaxcr: compiling the ... planner for N lanes`` on stderr when the
+        call compiles (also ``JAXCR_QUIET=1``).
 
     Raises ``errors.ConfigError`` (one line naming the argument) on bad input.
     """
     return _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params,
-                  robot, c0, precision, name, record=False)
+                  robot, c0, precision, name, record=False, quiet=quiet)
 
 
 def rollout(centre, axis_angle=None, *, axis=None, r_tar: float = 0.12,
-            target_length: float = scenarios.TARGET_LENGTH, preset: str = "paper_best",
+            target_length: float = scenarios.TARGET_LENGTH, preset: str = "enveloping",
             options: Mapping[str, Any] | None = None, params: Mapping[str, Any] | None = None,
-            robot: Mapping[str, float] | None = None, c0: Sequence[float] | None = None,
-            precision: str = "float64", name: str | None = None) -> Plans:
+            robot: Mapping[str, Any] | None = None, c0: Sequence[float] | None = None,
+            precision: str = "float64", name: str | None = None,
+            quiet: bool = False) -> Plans:
     """``plan`` that also records every step: ``Plans.trajectories`` (row ``k`` = the
     configuration after ``k`` eq. (35) updates, ``k = 0 .. steps``), ``Plans.figure``.
 
     Arguments as ``plan``. Memory: ``(max_steps + 1) x (2S + 7)`` numbers per lane.
     """
     return _plans(centre, axis_angle, axis, r_tar, target_length, preset, options, params,
-                  robot, c0, precision, name, record=True)
+                  robot, c0, precision, name, record=True, quiet=quiet)
 
 
 # ------------------------------------------------------------------------------ configs

@@ -17,13 +17,22 @@ Only the one-lane functions of ``Planner.lane`` are vectorised here (``jax.vmap`
 any ``physics`` runs unchanged. A plan's result does not depend on the slot count, the
 refill cadence, the device count or the other plans (bitwise, with the CLI's no-FMA
 flag: every plan's arithmetic is the same whatever batch it runs in).
+
+What compiles is said as it happens: ``on_compile`` (per program: the CLI's lines) and
+``compile_notice`` (one line when a call really compiles: ``jaxcr.plan``).
+
+Length: one module because the loop, its compiled programs and what a caller hears of
+their compilation (``on_compile``, the cache hits, ``compile_watch``) are one contract.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import math
+import os
+import sys
 import time
 from typing import Callable, NamedTuple
 
@@ -265,6 +274,77 @@ def _cache_hits():
         yield hits
     finally:
         jax.monitoring.unregister_event_listener(count)
+
+
+#: The event ``jax.monitoring`` records (a duration) when a program has been lowered: its
+#: XLA compilation, or its load from the persistent compilation cache, follows.
+LOWERED_EVENT = "/jax/core/compile/jaxpr_to_mlir_module_duration"
+#: JAX's logger and record (DEBUG) of a persistent-cache miss, just before XLA compiles.
+MISS_LOGGER, MISS_RECORD = "jax._src.compiler", "PERSISTENT COMPILATION CACHE MISS"
+QUIET_ENV = "JAXCR_QUIET"  #: ``1`` silences ``compile_notice``
+
+
+class _Misses(logging.Filter):
+    """On ``MISS_LOGGER``: calls ``on_miss`` for a miss record; passes only the records
+    at or above ``level`` (the logger's level before ``compile_watch`` lowered it)."""
+
+    def __init__(self, on_miss: Callable[[], None], level: int):
+        super().__init__()
+        self.on_miss, self.level = on_miss, level
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if str(record.msg).startswith(MISS_RECORD):
+            self.on_miss()
+        return record.levelno >= self.level
+
+
+@contextlib.contextmanager
+def compile_watch(notice: Callable[[], None]):
+    """Call ``notice()`` at most once if this process is about to compile an XLA program
+    inside the block: one it has not compiled before that the persistent compilation
+    cache does not hold (JAX's ``MISS_RECORD``, logged before XLA starts; with the cache
+    off, once a program is lowered: ``LOWERED_EVENT``). A program loaded from the cache
+    calls nothing (its ``CACHE_HIT_EVENT`` comes only once it is loaded, so the miss,
+    not the hit, says beforehand). JAX's compiler logger is set to DEBUG inside the
+    block, its records below its former level dropped as before."""
+    spent = [False]
+
+    def fire() -> None:
+        spent[0], was = True, spent[0]
+        if not was:
+            notice()
+
+    def lowered(event: str, *_, **__) -> None:
+        if event == LOWERED_EVENT and not jax.config.jax_compilation_cache_dir:
+            fire()
+
+    log = logging.getLogger(MISS_LOGGER)
+    level, misses = log.level, _Misses(fire, log.getEffectiveLevel())
+    log.addFilter(misses)
+    log.setLevel(logging.DEBUG)
+    jax.monitoring.register_event_duration_secs_listener(lowered)
+    try:
+        yield
+    finally:
+        jax.monitoring.unregister_event_duration_listener(lowered)
+        log.removeFilter(misses)
+        log.setLevel(level)
+
+
+def compile_notice(name: str, options, lanes: int, quiet: bool = False):
+    """``compile_watch`` printing one line to stderr, ``jaxcr: compiling the <name> planner
+    for N lanes (...)`` (``options``: the planner's, for the time it may take); nothing
+    with ``quiet`` or ``JAXCR_QUIET=1``. A line, not a ``logging`` record: without a
+    handler an INFO record shows nowhere, and a library that installs one overrides the
+    application's logging."""
+    if quiet or os.environ.get(QUIET_ENV, "").strip().lower() in ("1", "true", "yes", "on"):
+        return contextlib.nullcontext()
+    eta = "~1-3 min" if options.objective != "none" or options.base == "free" else "~10-60 s"
+    kept = "cached afterwards" if jax.config.jax_compilation_cache_dir else "kept for now"
+    line = (f"jaxcr: compiling the {name} planner for {lanes} lane{'s' * (lanes != 1)} "
+            f"(first call with these shapes; {eta} on a 2-core CPU, {kept}; quiet=True or "
+            f"{QUIET_ENV}=1 silences this)")
+    return compile_watch(lambda: print(line, file=sys.stderr, flush=True))
 
 
 def _placer(devices: tuple) -> Callable:

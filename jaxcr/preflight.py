@@ -43,12 +43,19 @@ would cost. Each refuses with a ``ConfigError`` naming the field to change.
   grow with ``dt`` (the paper's fields are off there): a huge ``dt`` is refused only
   through the paper's fields or ``objective="hinge"``. The plain gradient steps from
   ``gd_step`` on, which do scale with ``dt``, are not the first step and are not checked.
-* ``check_budget``: the memory a run needs is estimated from its rows (``estimate``);
-  above ``limits.memory_gib`` it is refused, saying the estimate and the field to raise.
+* ``check_budget``: the memory a run needs is estimated from its rows and its recorded
+  trajectories (``estimate``, ``trajectory_bytes``: every recorded lane holds
+  ``max_steps + 1`` records whatever its plan does); above ``limits.memory_gib`` it is
+  refused, saying the estimate and the field to lower (``rounds``, or
+  ``options.max_steps`` / ``trajectories.rounds`` when the trajectories are most of it).
 
 The command-line tool and ``jaxcr.run`` call ``check`` after ``config.resolve`` and
 before anything is written; ``jaxcr.plan`` applies the first-step rule to its own lanes
 (``first_step_sizes``).
+
+Length: one module because both checks are one contract -- what a resolved run may do
+before anything is written, refused the same way (one ``ConfigError`` naming the field to
+change, ``_field``) -- and ``check`` runs them in order.
 """
 
 from __future__ import annotations
@@ -62,7 +69,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import planner, results, scenarios
+from jaxcr import engine, planner, results, runner, scenarios
 from jaxcr.config import ConfigError, Resolved
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -73,6 +80,13 @@ JOIN_COPIES = 4
 #: Bytes per lane of one part on the device (state, target, params and the step's
 #: temporaries: 120 key points' forces and Jacobian products), a generous bound.
 LANE_BYTES = 64 * 1024
+#: Copies of the per-step records held at once while trajectories are recorded
+#: (``engine.record``: the host buffer and its device copy, the records put back in lane
+#: order, the copy filled past each plan's stop).
+RECORD_COPIES = 4
+#: Copies of ``trajectories.parquet``'s rows held at once (``runner.record_trajectories``:
+#: each lane's frame, their concatenation, the Arrow table written).
+TRAJECTORY_ROW_COPIES = 3
 #: Plan-steps per second the time estimate assumes (2 CPU cores, float64; README "Speed"
 #: measures about 2.7e5 in float32): an order of magnitude, not a promise.
 REFERENCE_RATE = 1e5
@@ -83,11 +97,14 @@ class Estimate(NamedTuple):
 
     Attributes:
       rows: ``runs.parquet`` rows (rounds x variants).
-      memory_bytes: peak memory estimate (bytes): the join of the parts plus one part's lanes.
+      memory_bytes: peak memory estimate (bytes): the join of the parts plus one part's
+        lanes plus the recorded trajectories (``trajectory_bytes``).
       max_plan_steps: an upper bound on the planning steps (every plan to ``max_steps``).
       seconds: ``max_plan_steps / REFERENCE_RATE``: an upper bound at the reference rate.
       first_steps: per variant name, its first planning period (``FirstStep``), for
         information; set by ``check`` (``None`` from ``estimate``).
+      trajectory_bytes: the part of ``memory_bytes`` that the recorded trajectories
+        need (``trajectory_bytes``; 0 when none are configured).
     """
 
     rows: int
@@ -95,6 +112,7 @@ class Estimate(NamedTuple):
     max_plan_steps: int
     seconds: float
     first_steps: Optional[Mapping[str, "FirstStep"]] = None
+    trajectory_bytes: int = 0
 
     def describe(self) -> str:
         """``"2000 rows, about 2.3 MB of memory, at most ~10 s of planning"``."""
@@ -116,24 +134,95 @@ def _duration(s: float) -> str:
     return f"{s:.2g} s"
 
 
-def estimate(resolved: Resolved) -> Estimate:
-    """The memory and time estimate of a run (``Estimate``)."""
+def record_values(n_segments: int) -> int:
+    """Numbers in one per-step record (``planner.Trajectory``): ``q`` (2S), status, gap,
+    clearance, 4 field norms, time (7), centre, axis, base position (3 each), base
+    quaternion (4), cables (3S): ``5 S + 21``."""
+    return 2 * n_segments + 1 + 7 + 3 * 3 + 4 + 3 * n_segments
+
+
+def _recorded(resolved: Resolved) -> list:
+    """The variants whose trajectories are recorded (``runner.record_trajectories``)."""
+    sel = resolved.config.trajectories
+    if not sel.rounds:
+        return []
+    names = set(sel.variants or resolved.variant_names)
+    return [v for v in resolved.variants if v.name in names]
+
+
+def trajectory_bytes(resolved: Resolved, n_devices: int | None = None) -> int:
+    """The memory recording the configured trajectories needs (bytes; 0: none).
+
+    Per (robot, Options) group of the recorded variants (one ``engine.record`` each, as
+    ``runner.plan_lanes`` batches them): its lanes (rounds x variants) padded as the
+    engine pads its queue over ``n_devices`` (default ``jax.device_count()``), times
+    ``planner.n_records`` (``max_steps + 1 + hold_steps``) records of ``record_values``
+    numbers, ``RECORD_COPIES`` times; plus up to that many ``trajectories.parquet`` rows
+    per lane (``results.trajectory_columns``), ``TRAJECTORY_ROW_COPIES`` times. Every
+    group's records stay held until the rows are written."""
+    chosen = _recorded(resolved)
+    if not chosen:
+        return 0
+    n_rounds = len(resolved.config.trajectories.rounds)
+    n_dev = jax.device_count() if n_devices is None else n_devices
+    n_seg = resolved.robot.n_segments
+    item = np.dtype(resolved.dtype).itemsize
+    row = sum(results.KIND_BYTES[c.kind] for c in results.trajectory_columns(n_seg))
+    total = 0
+    for group in runner.group_variants(chosen):
+        lanes = len(group) * n_rounds
+        queue, _ = engine.queue_size(lanes, runner.settings(resolved), n_dev, "cpu")
+        t = planner.n_records(chosen[group[0]].options)
+        total += RECORD_COPIES * n_dev * queue * t * record_values(n_seg) * item
+        total += TRAJECTORY_ROW_COPIES * lanes * t * row
+    return int(total)
+
+
+def estimate(resolved: Resolved, n_devices: int | None = None) -> Estimate:
+    """The memory and time estimate of a run (``Estimate``); ``n_devices``: as
+    ``trajectory_bytes``."""
     cfg = resolved.config
     n_var = len(resolved.variants)
     rows = resolved.n_rounds * n_var
     n_seg = resolved.robot.n_segments
     memory = rows * results.row_bytes(n_seg) * JOIN_COPIES
     memory += min(cfg.chunk_size, resolved.n_rounds) * n_var * LANE_BYTES
+    traj = trajectory_bytes(resolved, n_devices)
     steps = sum(resolved.n_rounds * (v.options.max_steps + 1 + v.options.hold_steps)
                 for v in resolved.variants)
-    return Estimate(rows, int(memory), int(steps), steps / REFERENCE_RATE)
+    return Estimate(rows, int(memory + traj), int(steps), steps / REFERENCE_RATE,
+                    trajectory_bytes=traj)
+
+
+def _trajectory_refusal(resolved: Resolved, est: Estimate, limit: float) -> ConfigError:
+    """The refusal of a run whose recorded trajectories are most of its memory: naming
+    ``trajectories.rounds`` and the ``max_steps`` field of the longest recorded variant."""
+    chosen = _recorded(resolved)
+    longest = max(chosen, key=lambda v: planner.n_records(v.options))
+    index = resolved.variants.index(longest)
+    steps_field = _field(resolved, index, "options", "max_steps")
+    n = len(resolved.config.trajectories.rounds)
+    return ConfigError(
+        "trajectories.rounds",
+        f"expected recorded trajectories that fit limits.memory_gib = {limit:g} GiB, got "
+        f"{n} round{'s' if n != 1 else ''} x {len(chosen)} variant"
+        f"{'s' if len(chosen) != 1 else ''} recorded with {steps_field} = "
+        f"{longest.options.max_steps} ({planner.n_records(longest.options)} records per "
+        f"lane): about {_bytes(est.trajectory_bytes)} for the trajectories, "
+        f"{_bytes(est.memory_bytes)} in all > {limit:g} GiB; lower {steps_field} or "
+        "trajectories.rounds, or raise limits.memory_gib")
 
 
 def check_budget(resolved: Resolved) -> Estimate:
-    """``estimate`` or a ``ConfigError`` when it is above ``limits.memory_gib``."""
+    """``estimate`` or a ``ConfigError`` when it is above ``limits.memory_gib``: naming
+    ``trajectories.rounds`` and ``options.max_steps`` when the recorded trajectories
+    need more than the rest of the run, else ``rounds`` (``scenario`` for a fixed set
+    of targets)."""
     est = estimate(resolved)
     limit = resolved.config.limits.memory_gib
     if est.memory_bytes > limit * 2**30:
+        if est.trajectory_bytes > est.memory_bytes - est.trajectory_bytes:
+            raise _trajectory_refusal(resolved, est, limit)
         field = "rounds" if resolved.config.rounds is not None else "scenario"
         raise ConfigError(
             field,
