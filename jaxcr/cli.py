@@ -159,20 +159,23 @@ def first_comment(path: Path) -> str:
 
 
 def config_path(arg: str | Path) -> Path:
-    """The file a ``CONFIG`` argument names: an existing path first, else a shipped config
-    by name (``table3`` or ``table3.yaml``). A bare name that is neither raises
+    """The file a ``CONFIG`` argument names: an existing file first, else a shipped config
+    by name (``table3`` or ``table3.yaml``; also when the current folder holds a folder of
+    that name, such as a run's output ``smoke/``). A bare name that is neither raises
     ``ConfigError`` (``config: ...``, one line with the closest shipped names); a path
     (one with a folder in it) that does not exist is returned as it is, so reading it
     says why (``config: cannot read ...``)."""
     text = str(arg)
     path = Path(text)
-    if path.exists() or text == "":
+    if path.is_file() or text == "":
         return path
     shipped = shipped_configs()
     name = path.name[:-len(".yaml")] if path.name.endswith(".yaml") else path.name
     bare = len(path.parts) == 1 and not path.is_absolute()
     if bare and name in shipped:
         return shipped[name]
+    if path.exists():  # a folder, not a config: reading it says so
+        return path
     if not bare:
         return path
     close = difflib.get_close_matches(name, list(shipped), n=3)

@@ -152,6 +152,10 @@ def test_a_config_argument_is_a_path_first_then_a_shipped_name(tmp_path, monkeyp
     (tmp_path / "table3.yaml").write_text("rounds: 2\n")
     assert cli.config_path("table3.yaml") == Path("table3.yaml")  # the local file wins
     assert cli.config_path("sub/none.yaml") == Path("sub/none.yaml")  # a path: read says why
+    (tmp_path / "smoke").mkdir()  # a run's output folder named like a config: not a config
+    assert cli.config_path("smoke") == shipped["smoke"]
+    (tmp_path / "mine").mkdir()
+    assert cli.config_path("mine") == Path("mine")  # a folder, no such config: read says why
     with pytest.raises(ConfigError, match=r"^config: no file 'tabel3' here and no shipped "
                                           r"config 'tabel3'; did you mean 'table3'"):
         cli.config_path("tabel3")

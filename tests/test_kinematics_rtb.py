@@ -3,33 +3,20 @@ the same chain of elementary transforms (the ``oracles`` extra: ``pip install -e
 '.[test,oracles]'``; skipped without it, except under ``CI``, where a missing oracle fails)."""
 
 import os
+import sys
+from pathlib import Path
 
-import jax
 import numpy as np
 import pytest
 
-from jaxcr import kinematics
-from jaxcr.robot import Robot
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_kinematics import H, J, ROBOT, S, end_jac, fwd, random_q  # noqa: E402  (shared)
 
 if os.environ.get("CI"):
     import roboticstoolbox as rtb  # CI installs the oracles: a missing one is a failure
 else:
     rtb = pytest.importorskip("roboticstoolbox", reason="the oracles extra is not installed")
 ET, ETS = rtb.ET, rtb.ETS
-
-ROBOT = Robot()
-QMAX = float(ROBOT.q_max)
-H = ROBOT.link_lengths
-S, J = ROBOT.n_segments, ROBOT.joints_per_segment
-
-fwd = jax.jit(lambda q: kinematics.forward(ROBOT, q))
-end_jac = jax.jit(lambda q: kinematics.end_jacobian(ROBOT, q))
-
-
-def random_q(seed, shape=()):
-    return jax.random.uniform(
-        jax.random.PRNGKey(seed), shape + (ROBOT.n_q,), minval=-QMAX, maxval=QMAX
-    )
 
 
 # ------------------------------------------------------------------ the rtb oracle
