@@ -39,10 +39,11 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
-from jaxcr import cli, kinematics, results, runtime, storage
+from jaxcr import cli, kinematics, results, runtime, servicer, storage
 from jaxcr.errors import ConfigError, UserError, suggest
 from jaxcr.robot import Robot
 
@@ -68,35 +69,12 @@ def point_names(robot: Robot) -> list[str]:
     return names
 
 
-def cable_names(robot: Robot) -> list[str]:
-    """``cable_<s>_<k>``: segment ``s``, cable ``k = 1 .. 3`` (the names of
-    ``trajectories.parquet``)."""
-    return [f"cable_{s}_{k}" for s in range(1, robot.n_segments + 1) for k in (1, 2, 3)]
-
-
 def quaternion(rot: np.ndarray) -> np.ndarray:
     """``(..., 3, 3)`` rotation matrices -> ``(..., 4)`` unit quaternions ``(w, x, y, z)``
-    with ``w >= 0`` (Shepperd's method: the largest of the four squares first)."""
-    rot = np.asarray(rot, np.float64)
-    m = rot.reshape(-1, 3, 3)
-    out = np.empty((len(m), 4))
-    for n, r in enumerate(m):
-        t = np.trace(r)
-        i = int(np.argmax([t, r[0, 0], r[1, 1], r[2, 2]]))
-        if i == 0:
-            s = 2.0 * math.sqrt(1.0 + t)
-            q = [s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-        else:
-            a, b, c = (i - 1, i % 3, (i + 1) % 3)
-            s = 2.0 * math.sqrt(max(1.0 + r[a, a] - r[b, b] - r[c, c], 0.0))
-            q = [0.0] * 4
-            q[0] = (r[c, b] - r[b, c]) / s
-            q[1 + a] = s / 4
-            q[1 + b] = (r[b, a] + r[a, b]) / s
-            q[1 + c] = (r[c, a] + r[a, c]) / s
-        q = np.asarray(q) / np.linalg.norm(q)
-        out[n] = -q if q[0] < 0 else q
-    return out.reshape(rot.shape[:-2] + (4,))
+    with ``w >= 0``, in float64: ``servicer.quaternion`` (Shepperd's method, the base
+    attitude's quaternion in ``trajectories.parquet``), so both use one convention."""
+    with runtime.scope("float64"):
+        return np.asarray(servicer.quaternion(jnp.asarray(rot, jnp.float64)), np.float64)
 
 
 @functools.lru_cache(maxsize=16)
@@ -149,7 +127,8 @@ def table(robot: Robot, trajectory: pd.DataFrame) -> pd.DataFrame:
     cols.update({f"end_q{a}": quat[:, m] for m, a in enumerate("wxyz")})
     cols.update({f"end_r{r + 1}{c + 1}": end[:, r, c] for r in range(3) for c in range(3)})
     per_segment = cables[:, ::j, :].reshape(n, 3 * s)
-    cols.update({c: per_segment[:, k] for k, c in enumerate(cable_names(robot))})
+    cols.update({c: per_segment[:, k]
+                 for k, c in enumerate(results.cable_columns(robot.n_segments))})
     cols.update({c: traj[c].to_numpy(np.float64) for c in PASSED if c in traj.columns})
     return pd.DataFrame(cols)
 
