@@ -48,6 +48,10 @@ from jaxcr.robot import Robot
 #: 1-Lipschitz, so its error is below that too).
 GOLDEN_ITERS = 40
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+#: Golden-section iterations per pass of the compiled loop: XLA:CPU fuses the unrolled
+#: iterations into one loop body, 2.5x faster than one per pass and bitwise the same
+#: (``benchmarks/planner_speed.py --preset enveloping``); a full unroll is 6x slower.
+GOLDEN_UNROLL = 4
 
 
 # ------------------------------------------------------------------------ the backbone
@@ -168,7 +172,8 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
         return lo, hi, x1, x2, f1, f2
 
     lo, hi, x1, x2, f1, f2 = jax.lax.fori_loop(0, GOLDEN_ITERS, body,
-                                               (lo, hi, x1, x2, g(x1), g(x2)))
+                                               (lo, hi, x1, x2, g(x1), g(x2)),
+                                               unroll=GOLDEN_UNROLL)
     best, f_best = jnp.where(f1 <= f2, x1, x2), jnp.minimum(f1, f2)
     f_lo, f_hi = g(lo), g(hi)  # the bracket's ends (0 or 1 when the minimum is there)
     t = jnp.where(f_lo < f_best, lo, best)
@@ -263,8 +268,16 @@ def self_clearance(robot: Robot, kin: kinematics.Kinematics) -> jnp.ndarray:
     bodies that share no joint (``self_pairs``), m; < 0: the arm passes through itself."""
     v = backbone(robot, kin)
     i, j = self_pairs(robot)
-    dist, _, _ = segment_segment(v[..., i, :], v[..., i + 1, :], v[..., j, :], v[..., j + 1, :])
-    return jnp.min(dist, axis=-1) - 2 * robot.r_cr
+    n = v.shape[-2] - 1
+    pair = np.zeros((n, n), bool)
+    pair[i, j] = True
+    # every link against every link, the pairs kept by a static mask: 2.6x the
+    # arithmetic of the pairs alone, but no gather (3x faster on XLA:CPU; the same
+    # distances to rounding: XLA writes some divisions as reciprocal products here)
+    dist, _, _ = segment_segment(v[..., :-1, None, :], v[..., 1:, None, :],
+                                 v[..., None, :-1, :], v[..., None, 1:, :])
+    dist = jnp.where(pair, dist, jnp.inf)
+    return jnp.min(dist, axis=(-2, -1)) - 2 * robot.r_cr
 
 
 # ------------------------------------------------------------------------ the swept path

@@ -107,6 +107,21 @@ def test_self_pairs_skip_links_sharing_a_joint():
     assert float(contact.self_clearance(ROBOT, kinematics.forward(ROBOT, folded))) < 0
 
 
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8))
+def test_self_clearance_is_the_smallest_pair_distance(u):
+    """The all-pairs mask form equals the distances of ``self_pairs`` one pair at a time
+    (to rounding: XLA writes some divisions as reciprocal products in the masked form)."""
+    q = jnp.asarray(u) * ROBOT.q_max
+    v = np.asarray(contact.backbone(ROBOT, kinematics.forward(ROBOT, q)))
+    i, j = contact.self_pairs(ROBOT)
+    one_by_one = min(float(contact.segment_segment(v[a], v[a + 1], v[b], v[b + 1])[0])
+                     for a, b in zip(i, j)) - 2 * ROBOT.r_cr
+    got = float(contact.self_clearance(ROBOT, kinematics.forward(ROBOT, q)))
+    assert abs(got - one_by_one) <= 1e-14
+
+
 @jax.jit
 def _dense_points(q):
     """Backbone points every <= 2 mm along every link, ``(..., L, 66, 3)``."""

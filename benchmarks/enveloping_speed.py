@@ -1,0 +1,104 @@
+"""The planner that does the job against the paper's, per plan-step, side by side in one run.
+
+Runs, in one process, the Table 3 workload (two variants x ROUNDS rounds of seed 0, the
+spatial C0, K_atto = 2 and 0) through ``engine.run`` on all devices as the CLI runs it
+(parts of ``--part`` rounds, compiled without FMA), once with the ``paper_best`` preset and
+once with ``enveloping`` (ours), each compiled first, then ``--repeat`` interleaved
+repeats. Prints per preset the median wall time and its range, the useful plan-steps
+(every plan's steps plus its final observation), plan-steps per second, the backtracking
+halvings per plan-step, and the enveloping step's cost in paper steps (issue goal:
+within 4x).
+
+    python benchmarks/enveloping_speed.py [--rounds 1000] [--repeat 3] [--float32]
+
+The same workload's other costs have their own benchmarks: ``startup.py --config
+configs/table3_enveloping.yaml`` (cold and warm CLI), ``moving_target.py`` (a tumbling
+target and a hold), ``planner_speed.py`` (the paper's step against one-at-a-time and a
+Python loop).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from jaxcr import runtime
+
+
+def _args():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=1000, help="rounds per variant (paper: 1000)")
+    ap.add_argument("--part", type=int, default=250, help="rounds per engine call (CLI: 250)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--float32", action="store_true", help="float32 (default float64)")
+    return ap.parse_args()
+
+
+ARGS = _args()
+RT = runtime.configure("float32" if ARGS.float32 else "float64", cpu_fma=False,
+                       compilation_cache=False)
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxcr import engine, grasping, planner, presets, scenarios  # noqa: E402
+from jaxcr.params import Options, Params  # noqa: E402
+from jaxcr.robot import Robot  # noqa: E402
+
+
+def workload(name: str, dtype, robot: Robot, r_tar: float = 0.12):
+    """``(planner, parts)``: preset ``name``'s planner and the Table 3 lanes in CLI parts
+    (each ``(q0, targets, params)``; targets resampled as the preset's config does not
+    matter here: the same box draws for both presets)."""
+    p = presets.preset(name)
+    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
+    base = Params(**p["params"])
+    variants = [base.replace(k_atto=2.0), base.replace(k_atto=0.0)]
+    parts = []
+    for s in range(0, ARGS.rounds, ARGS.part):
+        rounds = np.arange(s, min(s + ARGS.part, ARGS.rounds))
+        ts = scenarios.box_targets(0, rounds, r_tar=r_tar, dtype=dtype)
+        n = len(rounds)
+        parts.append((np.tile(np.asarray(scenarios.C0_SPATIAL, dtype), (2 * n, 1)),
+                      engine.tile(ts.targets, 2), Params.stack(variants, n, dtype)))
+    return planner.make(robot, options), parts
+
+
+def main() -> None:
+    dtype = np.float32 if ARGS.float32 else np.float64
+    robot = Robot()
+    devices = jax.devices()
+    print(f"backend {jax.default_backend()}, {len(devices)} device(s), dtype "
+          f"{np.dtype(dtype).name}, {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.1f}", flush=True)
+    runs = {}
+    for name in ("paper_best", "enveloping"):
+        pl, parts = workload(name, dtype, robot)
+        t0 = time.perf_counter()
+        outs = [engine.run(pl, *p) for p in parts]
+        first = time.perf_counter() - t0
+        steps = np.concatenate([o.steps for o in outs])
+        halvings = np.concatenate([o.backtracks for o in outs])
+        runs[name] = (pl, parts, int(steps.sum()) + len(steps), int(halvings.sum()), [])
+        print(f"{name}: first call incl. compilation {first:.1f} s", flush=True)
+    for _ in range(ARGS.repeat):  # interleaved, so a change of load hits both alike
+        for name, (pl, parts, _, _, times) in runs.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready([engine.run(pl, *p).steps for p in parts])
+            times.append(time.perf_counter() - t0)
+    rate = {}
+    for name, (_, parts, useful, halvings, times) in runs.items():
+        rate[name] = useful / np.median(times)
+        n = sum(p[0].shape[0] for p in parts)
+        print(f"{name:11s}: {n} plans {np.median(times):.3f} s [{min(times):.3f}-"
+              f"{max(times):.3f}] after compilation; {useful:,} plan-steps, "
+              f"{rate[name]:,.0f} plan-steps/s; {halvings / useful:.2f} halvings per step")
+    ratio = rate["paper_best"] / rate["enveloping"]
+    print(f"enveloping plan-step = {ratio:.1f} paper_best plan-steps (goal <= 4)")
+    print(f"enveloping Table 3 after compilation: {np.median(runs['enveloping'][4]):.2f} s "
+          f"(goal <= 2.5 s float64 on 2 cores)")
+
+
+if __name__ == "__main__":
+    main()
