@@ -1,0 +1,103 @@
+"""Where one enveloping period goes: each piece of ``planner.physics`` timed alone.
+
+The Table 3 scenario (box targets of seed 0, the spatial C0, K_atto = 2), ``--lanes``
+lanes advanced ``--warm`` periods into their plans, then the whole period
+(``Lane.step``) and each piece of it, ``jit(vmap(piece))`` on one device, compiled
+without FMA as the CLI compiles it. Prints the wall time per lane (best of
+``--repeat``); the pieces overlap (each recomputes the forward kinematics it needs), so
+they size the work rather than add up to the period.
+
+    python benchmarks/enveloping_profile.py [--lanes 256] [--preset enveloping]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from jaxcr import runtime
+
+
+def _args():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lanes", type=int, default=256)
+    ap.add_argument("--warm", type=int, default=30, help="periods before measuring")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--preset", default="enveloping")
+    return ap.parse_args()
+
+
+ARGS = _args()
+RT = runtime.configure("float64", cpu_fma=False, compilation_cache=False, cpu_devices=1)
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxcr import (caging, contact, fields, grasping, kinematics, metrics, planner,  # noqa: E402
+                   presets, scenarios, stepping)
+from jaxcr.params import Options, Params  # noqa: E402
+from jaxcr.robot import Robot  # noqa: E402
+
+
+def main() -> None:
+    b, robot, r_tar = ARGS.lanes, Robot(), 0.12
+    p = presets.preset(ARGS.preset)
+    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
+    params = Params.stack([Params(**p["params"]).replace(k_atto=2.0)], b, np.float64)
+    targets = scenarios.box_targets(0, np.arange(b), r_tar=r_tar, dtype=np.float64).targets
+    pl = planner.make(robot, options)
+    state = jax.vmap(pl.lane.init)(jnp.tile(jnp.asarray(scenarios.C0_SPATIAL), (b, 1)), targets)
+    step = jax.jit(jax.vmap(lambda s, t, p: pl.lane.step(s, t, p)[0]))
+    for _ in range(ARGS.warm):
+        state = step(state, targets, params)
+    q = state.q
+    tgt = jax.vmap(lambda t: fields.planning_target(t, options))(targets)
+    kin = lambda x: kinematics.forward(robot, x)  # noqa: E731
+
+    def clip(x):
+        return jnp.clip(x, -robot.q_max, robot.q_max)
+
+    def backtrack(x, t):
+        k = kin(x)
+        links = contact.link_clearances(robot, k, t)
+        return stepping.backtrack(robot, x, k, 0.01 * x, links, t, options.backtracks, clip,
+                                  0.01 * x, 0.0).q
+
+    pieces = {
+        "the whole period (Lane.step)": (jax.vmap(lambda s, t, p: pl.lane.step(s, t, p)[0]),
+                                         (state, targets, params)),
+        "stepping.backtrack (all candidates)": (jax.vmap(backtrack), (q, tgt)),
+        "caging.joint_increment": (jax.vmap(lambda x, t, p: caging.joint_increment(
+            robot, x, t, p, options, 0)), (q, tgt, params)),
+        "  jacfwd of the 120 key points": (jax.vmap(jax.jacfwd(lambda x: kin(x).key_points)),
+                                           (q,)),
+        "stepping.slide": (jax.vmap(lambda x, t, p: stepping.slide(robot, x, kin(x), x, t, p)),
+                           (q, tgt, params)),
+        "contact.link_clearances (with FK)": (jax.vmap(
+            lambda x, t: contact.link_clearances(robot, kin(x), t)), (q, tgt)),
+        "contact.self_clearance (with FK)": (jax.vmap(
+            lambda x: contact.self_clearance(robot, kin(x))), (q,)),
+        "caging.stop": (jax.vmap(lambda x, t, p: caging.stop(
+            robot, kin(x), t, p, options, 0.0, 1.0, 1.0)), (q, tgt, params)),
+        "fields.joint_increment": (jax.vmap(lambda x, t, p: fields.joint_increment(
+            robot, x, t, p, options, kin(x))[0]), (q, tgt, params)),
+        "metrics.gap": (jax.vmap(lambda x, t: metrics.gap(robot, kin(x), t, options)), (q, tgt)),
+        "stepping.cable_limit": (jax.vmap(lambda x: stepping.cable_limit(
+            robot, x, 0.01 * x, 1e-3)), (q,)),
+        "kinematics.forward": (jax.vmap(lambda x: kin(x).key_points), (q,)),
+    }
+    print(f"{ARGS.preset}, {b} lanes, one device, float64, no FMA; wall us per lane")
+    for name, (fn, args) in pieces.items():
+        f = jax.jit(fn)
+        jax.block_until_ready(f(*args))
+        t = []
+        for _ in range(ARGS.repeat):
+            t0 = time.perf_counter()
+            jax.block_until_ready(f(*args))
+            t.append(time.perf_counter() - t0)
+        print(f"{name:38s} {min(t) / b * 1e6:8.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
