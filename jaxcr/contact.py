@@ -10,9 +10,9 @@ gives, for one configuration:
   centre and segment end, base to tip); link ``l`` is the segment ``[V_l, V_{l+1}]``;
 * signed distances of a segment to a solid cylinder (``segment_cylinder``), a sphere
   (``segment_sphere``) and a capsule's core segment (``segment_segment``): exact up to
-  ``GOLDEN_ITERS`` safeguarded golden-section iterations for the cylinder (the signed
+  ``BISECTION_STEPS`` bisections on the sign of its slope for the cylinder (the signed
   distance of a convex body is convex along a segment, so the minimum is bracketed and
-  the search cannot go wrong; the error is below ``1e-9`` of the link length), closed
+  the search cannot go wrong; the error is below ``6e-11`` m on a 0.13 m link), closed
   form for the others;
 * ``link_clearances`` / ``clearance``: each link's (the backbone's) distance from its
   tube's surface to the solid target (m; < 0: the tube and the target overlap);
@@ -33,7 +33,6 @@ All functions broadcast over leading axes; pure ``jax.numpy``.
 
 from __future__ import annotations
 
-import math
 
 import jax
 import jax.numpy as jnp
@@ -43,15 +42,10 @@ from jaxcr import kinematics, vec
 from jaxcr import target as tg
 from jaxcr.robot import Robot
 
-#: Golden-section iterations of ``segment_cylinder``: the bracket shrinks to
-#: 0.618^40 ~ 4e-9 of the segment (under 1e-9 m on a 0.13 m link; the distance is
-#: 1-Lipschitz, so its error is below that too).
-GOLDEN_ITERS = 40
-_INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
-#: Golden-section iterations per pass of the compiled loop: XLA:CPU fuses the unrolled
-#: iterations into one loop body, 2.5x faster than one per pass and bitwise the same
-#: (``benchmarks/planner_speed.py --preset enveloping``); a full unroll is 6x slower.
-GOLDEN_UNROLL = 4
+#: Bisection steps of ``segment_cylinder``: the bracket shrinks to 2^-30 ~ 9e-10 of the
+#: segment, so the distance is within 2^-31 of the segment's length (6e-11 m on a 0.13 m
+#: link) of the exact minimum.
+BISECTION_STEPS = 30
 
 
 # ------------------------------------------------------------------------ the backbone
@@ -133,13 +127,21 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     """``(distance (...,), t (...,))``: the smallest signed distance of the segment
     ``p0 + t (p1 - p0)``, ``t in [0, 1]``, to the solid finite cylinder, and where.
 
-    The signed distance ``f`` of a convex body is convex along a line, so the minimum
-    over ``t`` is bracketed: ``GOLDEN_ITERS`` golden-section steps narrow ``[0, 1]``
-    around it, and the best of the final interior point and the bracket's ends is
-    returned. The search compares ``f |f|`` (monotone in ``f``, one square root per
-    probe) with the segment's axial coordinate ``a(t)`` and squared radial distance
-    ``rho^2(t)`` written as a line and a quadratic in ``t``. ``t`` is under
-    ``stop_gradient``; the distance is differentiable in ``p0, p1`` and the cylinder."""
+    The signed distance ``f`` of a convex body is convex along a line, so the sign of
+    any subgradient of ``f`` at ``t`` says on which side of ``t`` a minimiser lies.
+    ``BISECTION_STEPS`` bisections on that sign narrow ``[0, 1]`` to a bracket of width
+    ``2^-BISECTION_STEPS`` around a minimiser, and the best of its midpoint and the
+    segment's ends is returned (distance error below ``2^-(BISECTION_STEPS + 1)`` times
+    the segment's length: the distance is 1-Lipschitz). The bracket's lower end is the
+    only state (the width after ``k`` steps is ``2^-k``), so the steps are one chain of
+    elementwise operations that XLA fuses into one kernel, with one square root per
+    step. The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
+    squared radial distance ``rho^2(t)`` (a quadratic), ``w_r = rho - r`` and
+    ``w_a = |a| - h``: outside the solid ``f = |max(w, 0)|``, whose slope has the sign
+    of ``max(w_r, 0) rho rho' + max(w_a, 0) rho |a|'`` (``rho rho'`` is the quadratic's
+    half slope, no division); inside, ``f = max(w_r, w_a)`` and the larger one's slope.
+    ``t`` is under ``stop_gradient``; the distance is differentiable in ``p0, p1`` and
+    the cylinder (the envelope theorem's derivative)."""
     sg = jax.lax.stop_gradient
     a0, a1, c, n, r, h = (sg(jnp.asarray(x)) for x in (p0, p1, centre, axis, radius,
                                                         half_length))
@@ -148,36 +150,34 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     u0, ud = d0 - ax0[..., None] * n, dd - axd[..., None] * n
     rho_a, rho_b, rho_c = vec.dot(u0, u0), vec.dot(u0, ud), vec.dot(ud, ud)
 
-    def g(t):  # f(t) |f(t)|, without derivatives (the search)
+    def parts(t):  # rho, a, w_r, w_a at t
         rho = jnp.sqrt(jnp.maximum(rho_a + t * (2 * rho_b + t * rho_c), 0.0))
-        w_r, w_a = rho - r, jnp.abs(ax0 + t * axd) - h
+        a = ax0 + t * axd
+        return rho, a, rho - r, jnp.abs(a) - h
+
+    def slope(t):  # a subgradient of f at t, times a positive factor
+        rho, a, w_r, w_a = parts(t)
+        d_rho = rho_b + t * rho_c  # rho rho'
+        d_ax = jnp.sign(a) * axd  # |a|'
+        out = jnp.where(w_r > 0, w_r * d_rho + jnp.maximum(w_a, 0.0) * d_ax * rho, d_ax)
+        return jnp.where((w_r > 0) | (w_a > 0), out, jnp.where(w_r >= w_a, d_rho, d_ax))
+
+    def g(t):  # f(t) |f(t)|: monotone in f, one square root
+        _, _, w_r, w_a = parts(t)
         inside = jnp.maximum(w_r, w_a)
         out2 = jnp.maximum(w_r, 0.0) ** 2 + jnp.maximum(w_a, 0.0) ** 2
         return jnp.where(inside > 0, out2, -inside * inside)
 
     shape = jnp.broadcast_shapes(jnp.shape(p0)[:-1], jnp.shape(p1)[:-1],
                                  jnp.shape(centre)[:-1], jnp.shape(radius))
-    dtype = jnp.result_type(p0, p1)
-    lo, hi = jnp.zeros(shape, dtype), jnp.ones(shape, dtype)
-    x1, x2 = hi - _INV_PHI, lo + _INV_PHI
-
-    def body(_, carry):
-        lo, hi, x1, x2, f1, f2 = carry
-        left = f1 <= f2  # a minimum of a convex function lies in [lo, x2]
-        lo, hi = jnp.where(left, lo, x1), jnp.where(left, x2, hi)
-        probe = jnp.where(left, hi - _INV_PHI * (hi - lo), lo + _INV_PHI * (hi - lo))
-        fp = g(probe)
-        x1, x2 = jnp.where(left, probe, x2), jnp.where(left, x1, probe)
-        f1, f2 = jnp.where(left, fp, f2), jnp.where(left, f1, fp)
-        return lo, hi, x1, x2, f1, f2
-
-    lo, hi, x1, x2, f1, f2 = jax.lax.fori_loop(0, GOLDEN_ITERS, body,
-                                               (lo, hi, x1, x2, g(x1), g(x2)),
-                                               unroll=GOLDEN_UNROLL)
-    best, f_best = jnp.where(f1 <= f2, x1, x2), jnp.minimum(f1, f2)
-    f_lo, f_hi = g(lo), g(hi)  # the bracket's ends (0 or 1 when the minimum is there)
-    t = jnp.where(f_lo < f_best, lo, best)
-    t = sg(jnp.where(f_hi < jnp.minimum(f_best, f_lo), hi, t))
+    lo = jnp.zeros(shape, jnp.result_type(p0, p1))
+    for k in range(BISECTION_STEPS):  # lo stays a dyadic fraction: no rounding in it
+        mid = lo + 0.5 ** (k + 1)
+        lo = jnp.where(slope(mid) < 0, mid, lo)
+    t = lo + 0.5 ** (BISECTION_STEPS + 1)
+    f_t, f_lo, f_hi = g(t), g(jnp.zeros_like(t)), g(jnp.ones_like(t))
+    t = jnp.where(f_lo < f_t, 0.0, t)  # a minimum at an end is taken exactly there
+    t = sg(jnp.where(f_hi < jnp.minimum(f_t, f_lo), 1.0, t))
     return solid_cylinder_sdf(centre, axis, radius, half_length,
                               p0 + t[..., None] * (p1 - p0)), t
 

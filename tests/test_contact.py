@@ -46,6 +46,45 @@ def test_segment_cylinder_is_the_dense_minimum(p0, p1, r, h, direction):
     np.testing.assert_allclose(float(d), at_t, atol=1e-12)
 
 
+def _np_segment_minimum(p0, p1, centre, axis, r, h):
+    """The minimum over the segment by a 4001-point grid, then 200 ternary steps inside
+    the best grid interval's neighbours (numpy; the distance is convex along a line)."""
+    f = lambda t: _np_cylinder_sdf(p0 + t * (p1 - p0), centre, axis, r, h)  # noqa: E731
+    grid = np.linspace(0.0, 1.0, 4001)
+    k = int(np.argmin([f(t) for t in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, 4000)]
+    for _ in range(200):
+        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        lo, hi = (lo, m2) if f(m1) <= f(m2) else (m1, hi)
+    return min(f(0.0), f(1.0), f((lo + hi) / 2))
+
+
+@settings(max_examples=40, deadline=None)
+@given(point, point, st.floats(0.05, 0.2), st.floats(0.05, 0.4), point)
+def test_segment_cylinder_is_within_its_stated_error(p0, p1, r, h, direction):
+    """Within 2^-(BISECTION_STEPS + 1) of the segment's length of a refined numpy
+    minimum, for random segments and for the hard ones: along the axis, through it,
+    parallel to it on the surface, across a rim, and ending on an end face."""
+    axis = np.array(direction) + np.array([0.0, 0.0, 1e-3])
+    axis /= np.linalg.norm(axis)
+    centre = np.array([0.05, -0.02, 0.03])
+    side = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side)
+    cases = [(np.array(p0), np.array(p1)),
+             (centre - 2 * h * axis, centre + 2 * h * axis),  # along the axis
+             (centre - 0.5 * side, centre + 0.5 * side),  # through the axis
+             (centre + r * side - 2 * h * axis, centre + r * side + 2 * h * axis),
+             (centre + (r + 0.01) * side + (h + 0.02) * axis,
+              centre + (r - 0.05) * side + (h + 0.01) * axis - 0.1 * side),  # the rim
+             (centre + h * axis + 0.3 * side, centre + h * axis)]  # onto an end face
+    for a, b in cases:
+        d, _ = contact.segment_cylinder(jnp.asarray(a), jnp.asarray(b), jnp.asarray(centre),
+                                        jnp.asarray(axis), r, h)
+        exact = _np_segment_minimum(a, b, centre, axis, r, h)
+        tol = np.linalg.norm(b - a) * 2.0 ** -(contact.BISECTION_STEPS + 1) + 1e-12
+        assert abs(float(d) - exact) <= tol, (a, b, float(d), exact)
+
+
 @settings(max_examples=60, deadline=None)
 @given(point, point, point, point)
 def test_segment_segment_is_the_dense_minimum(p0, p1, q0, q1):
