@@ -42,6 +42,7 @@ import numpy as np
 
 from jaxcr import planner as pl
 from jaxcr import target as tg
+from jaxcr import warmstart
 from jaxcr.params import Params
 
 #: Status of a slot that holds no plan (engine-internal; never in a result).
@@ -199,8 +200,11 @@ PROGRAM_CACHE_SIZE = 2 * pl.CACHE_SIZE
 
 
 @functools.lru_cache(maxsize=PROGRAM_CACHE_SIZE)
-def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool):
-    """The jitted ``advance`` and ``finish`` of one (lane functions, cadence, devices)."""
+def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool,
+              static=None):
+    """The ``advance`` and ``finish`` programs of one (lane functions, cadence, devices).
+    ``static``: what determines ``lane`` (``(robot, options)`` of ``planner.make``), the
+    key of their traced form on disk (``warmstart``); ``None``: traced in every process."""
     advance = _device_loop(lane, chunk_steps, recording)[0]
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("lanes",))
@@ -209,12 +213,13 @@ def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool):
                                 in_specs=(spec, spec, spec, jax.sharding.PartitionSpec()),
                                 out_specs=spec, check_vma=False)
     what = " (recording)" if recording else ""
-    return (_Compiled(jax.jit(advance, donate_argnums=0), "planner loop" + what),
-            _outcome(lane, devices))
+    settings = None if static is None else (static, chunk_steps, recording)
+    return (_Compiled(advance, "planner loop" + what, settings, donate_argnums=(0,)),
+            _outcome(lane, devices, static))
 
 
 @functools.lru_cache(maxsize=pl.CACHE_SIZE)
-def _outcome(lane: pl.Lane, devices: tuple):
+def _outcome(lane: pl.Lane, devices: tuple, static=None):
     """The jitted ``finish`` (recording or not: one program; one per planner that
     ``planner.make`` keeps, ``planner.CACHE_SIZE``)."""
     finish = _device_loop(lane, 1, False)[1]
@@ -223,16 +228,19 @@ def _outcome(lane: pl.Lane, devices: tuple):
         spec = jax.sharding.PartitionSpec("lanes")
         finish = jax.shard_map(finish, mesh=mesh, in_specs=(spec, spec), out_specs=spec,
                                check_vma=False)
-    return _Compiled(jax.jit(finish), "outcome")
+    return _Compiled(finish, "outcome", static)
 
 
 class _Compiled:
-    """A jitted function compiled ahead of time once per argument signature, so a run
-    can say when it compiles (``on_compile``) -- or loads a program from the persistent
-    compilation cache instead."""
+    """A function compiled ahead of time once per argument signature, so a run can say
+    when it compiles (``on_compile``) -- or loads a program from the persistent
+    compilation cache instead. It is lowered through ``warmstart.lower``: with
+    ``static`` settings, a later process reads the traced program from disk instead of
+    tracing it again."""
 
-    def __init__(self, fn, name: str):
+    def __init__(self, fn, name: str, static=None, donate_argnums: tuple[int, ...] = ()):
         self.fn, self.name, self.programs = fn, name, {}
+        self.static, self.donate = static, donate_argnums
 
     def __call__(self, *args, on_compile=None):
         leaves, tree = jax.tree.flatten(args)
@@ -244,12 +252,14 @@ class _Compiled:
                 on_compile(self.name, None)
             with _cache_hits() as hits:
                 t0 = time.perf_counter()
-                lowered = self.fn.lower(*args)  # tracing: not cached between processes
+                lowered, _, stored = warmstart.lower(self.fn, args, self.name, self.static,
+                                                     self.donate)  # tracing, or its file
                 t1 = time.perf_counter()
                 program = lowered.compile()
             self.programs[key] = program
             if on_compile is not None:
-                on_compile(self.name, (time.perf_counter() - t0, hits[0] > 0, t1 - t0))
+                on_compile(self.name, (time.perf_counter() - t0, hits[0] > 0, t1 - t0,
+                                        stored))
         return program(*args)
 
 
@@ -402,7 +412,9 @@ def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices
         records=records,
     )
     put = _placer(devices)
-    advance, finish = _programs(lane, settings.chunk_steps, devices, recording)
+    static = (planner.robot, planner.options)  # what the lane is made of, when it is
+    static = static if pl.make(*static).lane is lane else None  # planner.make's lane
+    advance, finish = _programs(lane, settings.chunk_steps, devices, recording, static)
     queue_d, n_valid_d, carry = put(queue), put(n_valid), put(carry)
     n_chunks = jnp.asarray(max(1, settings.poll_steps // settings.chunk_steps), jnp.int32)
     done = 0
@@ -441,9 +453,10 @@ def run(
       devices: devices to deal the lanes over (default ``jax.devices()``).
       on_chunk: called on the host between compiled calls as ``on_chunk(n_done, B)``.
       on_compile: called as ``on_compile(name, None)`` before a program is compiled and
-        ``on_compile(name, (seconds, from_cache, trace_seconds))`` after (``from_cache``:
-        loaded from the persistent compilation cache; ``trace_seconds`` of ``seconds``
-        went to tracing and lowering).
+        ``on_compile(name, (seconds, from_cache, trace_seconds, from_store))`` after
+        (``from_cache``: loaded from the persistent compilation cache; ``trace_seconds``
+        of ``seconds`` went to tracing and lowering, or with ``from_store`` to reading
+        the traced program from ``warmstart``'s store instead).
     """
     return _drive(planner, q0, targets, params, settings, devices, on_chunk, on_compile,
                   False)[0]

@@ -69,7 +69,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import engine, planner, results, runner, scenarios
+from jaxcr import engine, planner, results, runner, scenarios, warmstart
 from jaxcr.config import ConfigError, Resolved
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
@@ -303,7 +303,7 @@ def _update_function(robot: Robot, raw: Options):
     def one(q, target, params):
         free = params.replace(max_joint_step=jnp.full_like(params.dt, jnp.inf))
         return planner.physics(robot, q, target, free, raw, 0).q - q
-    return jax.jit(jax.vmap(one))
+    return warmstart.jit(jax.vmap(one), "first update", (robot, raw))
 
 
 @functools.lru_cache(maxsize=FUNCTION_CACHE_SIZE)
@@ -315,7 +315,7 @@ def _period_function(robot: Robot, options: Options):
         tr = planner.physics(robot, q, target, params, options, 0)
         finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(tr.observation.gap)
         return jnp.max(jnp.abs(tr.q - q)), finite
-    return jax.jit(jax.vmap(one))
+    return warmstart.jit(jax.vmap(one), "first period", (robot, options))
 
 
 def first_updates(robot: Robot, options: Options, params: Params, q0: np.ndarray,

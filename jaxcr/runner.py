@@ -219,10 +219,11 @@ def compile_reporter(progress: bool) -> Callable | None:
         if done is None:
             text = f"compiling the {name} ..."
         else:
-            seconds, cached, tracing = done
+            seconds, cached, tracing, stored = done
             text = (f"{name}: loaded from the compilation cache in {seconds:.1f} s" if cached
                     else f"{name}: compiled in {seconds:.1f} s")
-            text += f" ({tracing:.1f} s of it tracing)"
+            text += (f" ({tracing:.1f} s of it reading the traced program)" if stored
+                     else f" ({tracing:.1f} s of it tracing)")
         tqdm.write(text, file=sys.stderr)
         sys.stderr.flush()
 

@@ -179,8 +179,8 @@ def test_compiling_leaves_no_listener_and_compiles_once():
                                   jax.jit(lambda x: jnp.cos(x) * 3.0 + 1.0)(x))
     fn(x, on_compile=lambda *a: calls.append(a))  # the same signature: no second compile
     assert [c[0] for c in calls] == ["test program"] * 2 and calls[0][1] is None
-    seconds, from_cache, tracing = calls[1][1]
-    assert isinstance(from_cache, bool) and 0 <= tracing <= seconds
+    seconds, from_cache, tracing, from_store = calls[1][1]
+    assert isinstance(from_cache, bool) and 0 <= tracing <= seconds and from_store is False
     assert monitoring.get_event_listeners() == before
 
 
