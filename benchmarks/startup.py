@@ -2,10 +2,12 @@
 
     python benchmarks/startup.py [--config configs/table3.yaml] [--repeat 3] [--suite]
 
-Each repeat runs ``python -m jaxcr.experiment CONFIG --quiet`` twice in fresh processes:
-once with ``JAXCR_COMPILATION_CACHE`` pointing at an empty folder (cold: everything
-compiles) and once more on the same folder (warm: every program loads from the cache),
-and once with the cache off. Prints wall time (median and range) and the CPU time of
+Each repeat runs ``python -m jaxcr.experiment CONFIG --quiet`` in fresh processes: once
+with ``JAXCR_COMPILATION_CACHE`` pointing at an empty folder (cold: everything is traced
+and compiles), once more on the same folder (warm: every program's traced form is read
+from ``jaxcr.warmstart``'s store beside the cache and its compiled form loads from the
+cache), once more with ``JAXCR_WARM_START=0`` (warm, but traced again as before issue
+21), and once with the cache off. Prints wall time (median and range) and the CPU time of
 each. ``--suite`` also times ``python -m pytest`` on a fresh cache folder and again on
 the same folder (``tests/conftest.py`` reads ``JAXCR_TEST_CACHE``) and prints pytest's
 summary line.
@@ -23,6 +25,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from jaxcr import warmstart
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,15 +61,18 @@ def main() -> None:
     ap.add_argument("--suite", action="store_true", help="also time the test suite")
     args = ap.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
-    res: dict[str, list] = {"cold (fresh cache)": [], "warm (cache filled)": [], "no cache": []}
+    warm, traced = "warm (cache filled)", "warm, traced again"
+    res: dict[str, list] = {"cold (fresh cache)": [], warm: [], traced: [], "no cache": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.repeat):
             cache = Path(tmp) / f"cache{i}"
             cli = [sys.executable, "-m", "jaxcr.experiment", args.config, "--quiet"]
-            for name, folder in (("cold (fresh cache)", cache), ("warm (cache filled)", cache),
-                                 ("no cache", "0")):
+            for j, (name, folder) in enumerate((("cold (fresh cache)", cache), (warm, cache),
+                                                (traced, cache), ("no cache", "0"))):
                 env = dict(os.environ, JAXCR_COMPILATION_CACHE=str(folder))
-                out = Path(tmp) / f"out{i}-{len(res[name])}-{name[:4]}"
+                if name == traced:  # the compiled programs cached, the traced ones not read
+                    env[warmstart.ENV] = "0"
+                out = Path(tmp) / f"out{i}-{j}"
                 res[name].append(timed(cli + ["--out", str(out)], env))
         for name, runs in res.items():
             show(name, runs)
