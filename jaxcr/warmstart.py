@@ -10,9 +10,9 @@ ones that load compile the same exported module, so the compiled form of a warm 
 comes from the compilation cache as before.
 
 The key (``key``) is a SHA-256 of: jaxcr's own source files (every ``.py`` of the
-package: a changed line of the planner is a new key), JAX's and jaxlib's versions, the
-tracing settings that change a program (float64, the default matmul precision,
-``XLA_FLAGS``, the backend and its device count), the program's ``name`` and its
+package: a changed line of the planner is a new key), JAX's, jaxlib's and numpy's
+versions, the tracing settings that change a program (float64, the default matmul
+precision, ``XLA_FLAGS``, the backend and its device count), the program's ``name`` and its
 ``static`` settings (for the planner: the robot and the options the lane functions
 close over, pickled), and the arguments' tree structure, shapes, dtypes and shardings.
 A program whose settings cannot be pickled is not kept (``static=None``: always traced).
@@ -102,7 +102,7 @@ def key(name: str, static: Any, tree, leaves, donate: tuple[int, ...] = ()) -> s
 
     backend = jax.default_backend()
     context = (FORMAT, name, str(tree), _signature(leaves), donate, jax.__version__,
-               jaxlib.__version__, bool(jax.config.jax_enable_x64),
+               jaxlib.__version__, np.__version__, bool(jax.config.jax_enable_x64),
                str(jax.config.jax_default_matmul_precision),
                os.environ.get("XLA_FLAGS", ""), backend, jax.device_count(backend))
     h = hashlib.sha256(source_digest().encode())
