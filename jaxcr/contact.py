@@ -33,7 +33,6 @@ All functions broadcast over leading axes; pure ``jax.numpy``.
 
 from __future__ import annotations
 
-
 import jax
 import jax.numpy as jnp
 import numpy as np
