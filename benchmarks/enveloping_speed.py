@@ -7,9 +7,12 @@ once with ``enveloping`` (ours), each compiled first, then ``--repeat`` interlea
 repeats. Prints per preset the median wall time and its range, the useful plan-steps
 (every plan's steps plus its final observation), plan-steps per second, the backtracking
 halvings per plan-step, and the enveloping step's cost in paper steps (issue goal:
-within 4x).
+within 4x). ``--groups`` runs each preset with each ``engine.Settings.group`` (lanes
+stepped together; ``64``, the slot count, steps all slots at once as before issue 21's
+groups) and prints the speed-up of each against the first.
 
     python benchmarks/enveloping_speed.py [--rounds 1000] [--repeat 3] [--float32]
+                                          [--groups 64,16]
 
 The same workload's other costs have their own benchmarks: ``startup.py --config
 configs/table3_enveloping.yaml`` (cold and warm CLI), ``moving_target.py`` (a tumbling
@@ -32,6 +35,8 @@ def _args():
     ap.add_argument("--part", type=int, default=250, help="rounds per engine call (CLI: 250)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--float32", action="store_true", help="float32 (default float64)")
+    ap.add_argument("--groups", default="64,16",
+                    help="comma-separated engine.Settings.group values (64: no grouping)")
     return ap.parse_args()
 
 
@@ -72,32 +77,47 @@ def main() -> None:
     print(f"backend {jax.default_backend()}, {len(devices)} device(s), dtype "
           f"{np.dtype(dtype).name}, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f}", flush=True)
+    groups = [int(g) for g in ARGS.groups.split(",")]
     runs = {}
     for name in ("paper_best", "enveloping"):
         pl, parts = workload(name, dtype, robot)
-        t0 = time.perf_counter()
-        outs = [engine.run(pl, *p) for p in parts]
-        first = time.perf_counter() - t0
-        steps = np.concatenate([o.steps for o in outs])
-        halvings = np.concatenate([o.backtracks for o in outs])
-        runs[name] = (pl, parts, int(steps.sum()) + len(steps), int(halvings.sum()), [])
-        print(f"{name}: first call incl. compilation {first:.1f} s", flush=True)
-    for _ in range(ARGS.repeat):  # interleaved, so a change of load hits both alike
-        for name, (pl, parts, _, _, times) in runs.items():
+        for g in groups:
+            settings = engine.Settings(group=g)
             t0 = time.perf_counter()
-            jax.block_until_ready([engine.run(pl, *p).steps for p in parts])
+            outs = [engine.run(pl, *p, settings=settings) for p in parts]
+            first = time.perf_counter() - t0
+            steps = np.concatenate([o.steps for o in outs])
+            halvings = np.concatenate([o.backtracks for o in outs])
+            runs[name, g] = (pl, parts, settings, int(steps.sum()) + len(steps),
+                             int(halvings.sum()), [], np.concatenate([o.status for o in outs]))
+            print(f"{name} group {g}: first call incl. compilation {first:.1f} s", flush=True)
+    for _ in range(ARGS.repeat):  # interleaved, so a change of load hits all alike
+        for (pl, parts, settings, _, _, times, _) in runs.values():
+            t0 = time.perf_counter()
+            jax.block_until_ready([engine.run(pl, *p, settings=settings).steps
+                                   for p in parts])
             times.append(time.perf_counter() - t0)
-    rate = {}
-    for name, (_, parts, useful, halvings, times) in runs.items():
-        rate[name] = useful / np.median(times)
+    rate, wall = {}, {}
+    for (name, g), (_, parts, _, useful, halvings, times, status) in runs.items():
+        rate[name, g], wall[name, g] = useful / np.median(times), np.median(times)
         n = sum(p[0].shape[0] for p in parts)
-        print(f"{name:11s}: {n} plans {np.median(times):.3f} s [{min(times):.3f}-"
+        same = "" if g == groups[0] else (
+            "; plans " + ("identical" if np.array_equal(status, runs[name, groups[0]][6])
+                          else "DIFFER") + f" to group {groups[0]}'s")
+        print(f"{name:11s} group {g:3d}: {n} plans {np.median(times):.3f} s [{min(times):.3f}-"
               f"{max(times):.3f}] after compilation; {useful:,} plan-steps, "
-              f"{rate[name]:,.0f} plan-steps/s; {halvings / useful:.2f} halvings per step")
-    ratio = rate["paper_best"] / rate["enveloping"]
-    print(f"enveloping plan-step = {ratio:.1f} paper_best plan-steps (goal <= 4)")
-    print(f"enveloping Table 3 after compilation: {np.median(runs['enveloping'][4]):.2f} s "
-          f"(goal <= 2.5 s float64 on 2 cores)")
+              f"{rate[name, g]:,.0f} plan-steps/s; {halvings / useful:.2f} halvings per step"
+              f"{same}")
+    for g in groups[1:]:
+        for name in ("paper_best", "enveloping"):
+            print(f"{name} group {g} / group {groups[0]}: "
+                  f"{wall[name, groups[0]] / wall[name, g]:.2f}x faster")
+    g = groups[-1]
+    ratio = rate["paper_best", g] / rate["enveloping", g]
+    print(f"enveloping plan-step = {ratio:.1f} paper_best plan-steps (group {g}; goal <= 4)")
+    print(f"enveloping Table 3 after compilation: {wall['enveloping', g]:.2f} s "
+          f"(group {g}; goal <= 2.5 s float64 on 2 cores); paper_best "
+          f"{wall['paper_best', g]:.2f} s (goal <= 0.5 s)")
 
 
 if __name__ == "__main__":

@@ -62,6 +62,27 @@ def default_slots(platform: str | None = None) -> int:
     return DEFAULT_SLOTS.get(platform, DEFAULT_SLOTS_OTHER)
 
 
+#: Lanes stepped together by platform (``Settings.group``; ``benchmarks/enveloping_speed.py
+#: --group``: on CPU a step of 16 lanes costs per lane what one of 64 costs for the
+#: ``enveloping`` step, 1.1x for the paper's). Elsewhere (a GPU) every slot is stepped at
+#: once: not measured.
+DEFAULT_GROUP = {"cpu": 32}
+
+
+def default_group(platform: str | None = None) -> int | None:
+    """``Settings.group`` for ``platform`` (``None``: all slots at once)."""
+    platform = jax.default_backend() if platform is None else platform
+    return DEFAULT_GROUP.get(platform)
+
+
+def group_size(slots: int, group: int | None) -> int:
+    """The lanes stepped together: the largest divisor of ``slots`` that is at most
+    ``group`` (``None``: ``slots``)."""
+    if group is None or group >= slots:
+        return slots
+    return max(d for d in range(1, group + 1) if slots % d == 0)
+
+
 class Settings(NamedTuple):
     """How ``run`` schedules lanes (speed only: results do not depend on them).
 
@@ -70,16 +91,22 @@ class Settings(NamedTuple):
         ``None``: ``default_slots`` of the devices' platform.
       chunk_steps: steps between refills of finished slots.
       poll_steps: about this many steps per compiled call between host polls (progress).
+      group: the slots are stepped in groups of this many lanes (the largest divisor of
+        the slot count that is at most ``group``); each refill packs the running plans
+        into the first slots and a step skips the groups behind the last running plan,
+        so the end of a queue, where a few long plans run on, costs what those plans
+        cost. ``None``: ``default_group`` of the devices' platform.
     """
 
     slots: int | None = None
     chunk_steps: int = 8
     poll_steps: int = 1024
+    group: int | None = None
 
     def check(self) -> "Settings":
         for name in self._fields:
             value = getattr(self, name)
-            if name == "slots" and value is None:
+            if name in ("slots", "group") and value is None:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
@@ -129,9 +156,10 @@ def _select(mask, a_tree, b_tree):
     return jax.tree.map(sel, a_tree, b_tree)
 
 
-def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool):
+def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool, group: int | None = None):
     """``advance(carry, queue, n_valid, n_chunks)`` and ``finish(results, targets)`` of one
-    device (local shapes)."""
+    device (local shapes). ``group``: lanes stepped together (it divides the slot count;
+    ``None``: all of them)."""
     init = jax.vmap(lane.init)
     step = jax.vmap(lane.step)
     row = jax.vmap(lane.record)
@@ -150,26 +178,62 @@ def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool):
         s_new = init(_take(q0, at), t_new)
         s_new = s_new.replace(status=jnp.where(fresh, s_new.status, EMPTY))
         n_free = jnp.sum(free, dtype=jnp.int32)
+        state = _select(free, s_new, c.state)
+        # the running plans first (a stable order), so a step skips the groups behind them
+        order = jnp.argsort(state.status != pl.RUNNING, stable=True)
         return c._replace(
-            state=_select(free, s_new, c.state),
-            target=_select(free, t_new, c.target),
-            params=_select(free, p_new, c.params),
-            index=jnp.where(free, new_index, c.index),
+            state=_take(state, order),
+            target=_take(_select(free, t_new, c.target), order),
+            params=_take(_select(free, p_new, c.params), order),
+            index=jnp.where(free, new_index, c.index)[order],
             next=jnp.minimum(c.next + n_free, n_valid),
             done=c.done + jnp.sum(finished, dtype=jnp.int32),
             results=results,
         )
 
-    def one_step(_, c: _Carry) -> _Carry:
-        new, obs = step(c.state, c.target, c.params)
+    def front_step(c: _Carry) -> _Carry:
+        """One step of the first ``size`` lanes (all of them without groups)."""
+        size = c.index.shape[0] if group is None else group
+
+        def part(a):
+            return a[:size]
+
+        state = jax.tree.map(part, c.state)
+        new, obs = step(state, jax.tree.map(part, c.target), jax.tree.map(part, c.params))
+        c = c._replace(state=jax.tree.map(lambda a, x: a.at[:size].set(x), c.state, new))
         if not recording:
-            return c._replace(state=new)
-        size = c.results.step.shape[0]
-        where = jnp.where(c.state.status == pl.RUNNING, c.index, size)
-        rec = row(c.state, obs)
-        records = jax.tree.map(lambda r, x: r.at[where, c.state.step].set(x, mode="drop"),
+            return c
+        n_queue = c.results.step.shape[0]
+        where = jnp.where(state.status == pl.RUNNING, part(c.index), n_queue)
+        rec = row(state, obs)
+        records = jax.tree.map(lambda r, x: r.at[where, state.step].set(x, mode="drop"),
                                c.records, rec)
-        return c._replace(state=new, records=records)
+        return c._replace(records=records)
+
+    def rotate(c: _Carry) -> _Carry:
+        """The slots moved ``group`` places towards the front (the first group last)."""
+        def roll(a):
+            return jnp.concatenate([a[group:], a[:group]], 0)
+
+        return c._replace(state=jax.tree.map(roll, c.state),
+                          target=jax.tree.map(roll, c.target),
+                          params=jax.tree.map(roll, c.params), index=roll(c.index))
+
+    def one_step(_, c: _Carry) -> _Carry:
+        slots = c.index.shape[0]
+        if group is None or group == slots:
+            return front_step(c)
+        # each group in turn is brought to the front, stepped if it is at or before the
+        # group of the last running plan, and moved to the back: a step always runs at
+        # static offsets (XLA:CPU runs one at a dynamic offset about 1.4x slower)
+        running = c.state.status == pl.RUNNING
+        last = jnp.max(jnp.where(running, jnp.arange(slots, dtype=jnp.int32), -1))
+        n_groups = (last + group) // group
+
+        def body(g, c):
+            return rotate(jax.lax.cond(g < n_groups, front_step, lambda c: c, c))
+
+        return jax.lax.fori_loop(0, slots // group, body, c)
 
     def advance(c: _Carry, queue, n_valid, n_chunks) -> _Carry:
         n_valid = n_valid[0]
@@ -201,11 +265,12 @@ PROGRAM_CACHE_SIZE = 2 * pl.CACHE_SIZE
 
 @functools.lru_cache(maxsize=PROGRAM_CACHE_SIZE)
 def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool,
-              static=None):
-    """The ``advance`` and ``finish`` programs of one (lane functions, cadence, devices).
-    ``static``: what determines ``lane`` (``(robot, options)`` of ``planner.make``), the
-    key of their traced form on disk (``warmstart``); ``None``: traced in every process."""
-    advance = _device_loop(lane, chunk_steps, recording)[0]
+              static=None, group: int | None = None):
+    """The ``advance`` and ``finish`` programs of one (lane functions, cadence, devices,
+    group size). ``static``: what determines ``lane`` (``(robot, options)`` of
+    ``planner.make``), the key of their traced form on disk (``warmstart``); ``None``:
+    traced in every process."""
+    advance = _device_loop(lane, chunk_steps, recording, group)[0]
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("lanes",))
         spec = jax.sharding.PartitionSpec("lanes")
@@ -213,7 +278,7 @@ def _programs(lane: pl.Lane, chunk_steps: int, devices: tuple, recording: bool,
                                 in_specs=(spec, spec, spec, jax.sharding.PartitionSpec()),
                                 out_specs=spec, check_vma=False)
     what = " (recording)" if recording else ""
-    settings = None if static is None else (static, chunk_steps, recording)
+    settings = None if static is None else (static, chunk_steps, recording, group)
     return (_Compiled(advance, "planner loop" + what, settings, donate_argnums=(0,)),
             _outcome(lane, devices, static))
 
@@ -414,7 +479,11 @@ def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices
     put = _placer(devices)
     static = (planner.robot, planner.options)  # what the lane is made of, when it is
     static = static if pl.make(*static).lane is lane else None  # planner.make's lane
-    advance, finish = _programs(lane, settings.chunk_steps, devices, recording, static)
+    platform = devices[0].platform
+    group = group_size(slots, default_group(platform) if settings.group is None
+                       else settings.group)
+    advance, finish = _programs(lane, settings.chunk_steps, devices, recording, static,
+                                None if group == slots else group)
     queue_d, n_valid_d, carry = put(queue), put(n_valid), put(carry)
     n_chunks = jnp.asarray(max(1, settings.poll_steps // settings.chunk_steps), jnp.int32)
     done = 0

@@ -42,10 +42,10 @@ from jaxcr.scene import Scene
 
 def settings(resolved: Resolved) -> engine.Settings:
     """The ``engine.Settings`` of the config's ``engine`` section (``slots``,
-    ``chunk_steps``): the one reader of the scheduling half of that section (the process
-    half is ``runtime.configure_engine``'s)."""
+    ``chunk_steps``, ``group``): the one reader of the scheduling half of that section
+    (the process half is ``runtime.configure_engine``'s)."""
     e = resolved.config.engine
-    return engine.Settings(slots=e.slots, chunk_steps=e.chunk_steps)
+    return engine.Settings(slots=e.slots, chunk_steps=e.chunk_steps, group=e.group)
 
 
 def group_variants(variants: Sequence[ResolvedVariant]) -> list[list[int]]:

@@ -184,6 +184,7 @@ def test_name_defaults_to_file_stem_and_hash_tracks_changes(tmp_path):
     assert a.digest != cfg.load(path, ["seed=1"]).digest
     assert a.digest != cfg.load(path, ["params.k_rep=0.6"]).digest
     assert a.digest == cfg.load(path, ["limits.memory_gib=64"]).digest  # cost, not rows
+    assert a.digest == cfg.load(path, ["engine.group=4"]).digest  # which lanes step together
 
 
 def test_yaml_floats_and_duplicate_keys(tmp_path):

@@ -58,15 +58,43 @@ def test_results_do_not_depend_on_slots_or_refills(box):
 
 
 
+def test_groups_skip_finished_slots_and_change_no_result(box):
+    """Slots stepped in groups (``Settings.group``; the running plans packed first, the
+    groups behind them skipped) give the same plans bit for bit: 8 slots in groups of 2
+    (3 is not a divisor of 8: the largest that is, 2), and 8 slots in groups of 5 -> 4,
+    against the 8 slots stepped at once."""
+    n = len(box.round)
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    params = Params(k_atto=np.where(np.arange(n) % 2 == 0, 2.0, 0.0))
+    ref = run(q0, box.targets, params, engine.Settings(slots=8, chunk_steps=16, group=8))
+    assert len(set(ref["steps"].tolist())) > 3  # plans of many lengths: a tail to skip
+    for group in (3, 5):
+        out = run(q0, box.targets, params, engine.Settings(slots=8, chunk_steps=16,
+                                                            group=group))
+        for k in ref:
+            np.testing.assert_array_equal(out[k], ref[k], err_msg=f"group {group}: {k}")
+
+
+def test_group_size_is_the_largest_divisor_of_the_slots():
+    assert engine.group_size(64, None) == 64
+    assert engine.group_size(64, 32) == 32 and engine.group_size(64, 100) == 64
+    assert engine.group_size(8, 3) == 2 and engine.group_size(12, 5) == 4
+    assert engine.group_size(7, 4) == 1  # a prime slot count: one lane at a time
+    assert engine.default_group("cpu") == engine.DEFAULT_GROUP["cpu"]
+    assert engine.default_group("gpu") is None
+
+
 def test_record_equals_rollout(box):
     """The engine's per-step records are ``planner.rollout``'s, bit for bit, with fewer
-    slots than plans (so records of refilled slots go to the right plans)."""
+    slots than plans (so records of refilled slots go to the right plans), the slots
+    stepped one at a time (groups of 1: packed and skipped)."""
     n = 5
     targets = jax.tree.map(lambda a: a[:n], box.targets)
     params = Params(k_atto=np.where(np.arange(n) % 2 == 0, 2.0, 0.0))
     q0 = np.tile(np.asarray(C0), (n, 1))
     pl = planner.make(ROBOT, OPTS)
-    out, traj = engine.record(pl, q0, targets, params, engine.Settings(slots=2, chunk_steps=7))
+    out, traj = engine.record(pl, q0, targets, params, engine.Settings(slots=2, chunk_steps=7,
+                                                                      group=1))
     ref = jax.jit(jax.vmap(lambda q, t, p: planner.rollout(ROBOT, q, t, p, OPTS)))(
         jnp.asarray(q0), targets, params.broadcast(n))
     for k, a, b in zip(planner.Trajectory._fields, traj, ref):
@@ -148,7 +176,8 @@ def test_settings_are_checked_naming_the_field():
     assert engine.Settings().check() == engine.Settings(None, 8, 1024)
     for bad, name in ((engine.Settings(chunk_steps=0), "chunk_steps"),
                       (engine.Settings(poll_steps=1.5), "poll_steps"),
-                      (engine.Settings(slots=True), "slots")):
+                      (engine.Settings(slots=True), "slots"),
+                      (engine.Settings(group=0), "group")):
         with pytest.raises(ValueError, match=f"^{name}: expected an integer >= 1"):
             bad.check()
     assert engine.default_slots("cpu") == engine.DEFAULT_SLOTS["cpu"]

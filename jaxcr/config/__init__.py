@@ -21,7 +21,7 @@ A config file describes one experiment (docs in ``configs/*.yaml``)::
     options: {}             # overrides of Options (n_grasp is computed, not set)
     params: {}              # overrides of Params
     variants: [{name, preset?, options?, params?, c0?, world?}, ...]
-    engine: {slots: null, chunk_steps: 8, cpu_devices: null, compilation_cache: true,
+    engine: {slots: null, chunk_steps: 8, group: null, cpu_devices: null, compilation_cache: true,
              compilation_cache_dir: null, cpu_fma: false}
     trajectories: {rounds: [], variants: []}   # rounds to record per step; [] variants = all
     limits: {memory_gib: 4.0}   # refuse runs estimated to need more (jaxcr.preflight)

@@ -296,7 +296,10 @@ class Engine(Strict):
     """Scheduling (``jaxcr.engine.Settings``), devices, the compilation cache, CPU code.
 
     ``slots`` (lanes computed at once per device; ``null``: ``engine.default_slots``),
-    ``chunk_steps`` (steps between refills) and ``cpu_devices`` change speed only. ``cpu_fma: false`` (default) compiles CPU code
+    ``chunk_steps`` (steps between refills), ``group`` (lanes stepped together: the
+    slots run in groups of at most this many, the running plans packed first and the
+    groups behind them skipped; ``null``: ``engine.default_group``, 32 on CPU, all slots
+    at once elsewhere) and ``cpu_devices`` change speed only. ``cpu_fma: false`` (default) compiles CPU code
     without fused multiply-add (``runtime.disable_cpu_fma``), so every round is bitwise the
     same however it is batched. ``cpu_devices``: JAX devices on a CPU host (``null``: one
     per core, ``runtime.default_cpu_devices``). ``compilation_cache``: keep compiled
@@ -308,6 +311,7 @@ class Engine(Strict):
 
     slots: Optional[PosInt] = None
     chunk_steps: PosInt = 8
+    group: Optional[PosInt] = None
     cpu_devices: Optional[PosInt] = None
     compilation_cache: bool = True
     compilation_cache_dir: Optional[str] = None

@@ -380,8 +380,10 @@ def _digest(config: Config, variants: tuple[ResolvedVariant, ...], precision: st
     """sha256 of what decides the rows; ``limits`` (what a run may cost) and
     ``distributed`` (where it runs) do not, so a run started under one limit or on one
     machine can be resumed under another. ``scenario.invalid_starts: keep`` (the default)
-    is left out too, so runs from before that key existed keep their digest."""
-    exclude: dict = {"limits": True, "distributed": True}
+    is left out too, so runs from before that key existed keep their digest, and so is
+    ``engine.group`` (which slots a step computes together: the rows are bitwise the same
+    for every value, ``tests/test_engine.py``)."""
+    exclude: dict = {"limits": True, "distributed": True, "engine": {"group"}}
     if config.scenario.invalid_starts == "keep":
         exclude["scenario"] = {"invalid_starts"}
     if config.world == World():  # hovering: runs from before the world keep their digest
