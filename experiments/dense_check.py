@@ -116,8 +116,9 @@ rebuilt from the metadata by ``jaxcr.results.load``) through
 ``jaxcr.runner.record_trajectories``
 (what ``trajectories.rounds`` of a config records, batched by
 ``config.MAX_TRAJECTORY_ROUNDS``), under the run's XLA flags (CPU device count, no FMA)
-and with the slots per device each round had in the run (``replan``: a plan's last bits
-depend on them), and every path must end, after runs.parquet's ``steps`` updates, in
+and with the slots per device each round had in the run (``replan``: the `enveloping`
+preset's last bits depended on them before issue 21 made its sums batch-independent;
+kept so folders written before it still check), and every path must end, after runs.parquet's ``steps`` updates, in
 runs.parquet's final ``q_*`` bit for bit (``--q-tol`` to loosen; else the script fails
 loudly, exit status 3). A folder's own trajectories.parquet is not used: recorded with
 other slots than the run's, it may differ from runs.parquet in the last bits.
@@ -477,7 +478,8 @@ def replan(res, rounds: np.ndarray) -> pd.DataFrame:
     (``runner.record_trajectories``, at most ``config.MAX_TRAJECTORY_ROUNDS`` rounds a
     call).
 
-    The last bits of a plan depend on how many lanes its batch computes at once (the
+    The last bits of an ``enveloping`` plan depended, before issue 21's fixed-order sums
+    (docs/MODEL.md, "Numerics"), on how many lanes its batch computed at once (the
     slots), so each round is re-planned with the slots it had in the run: the engine's
     ``slots`` set to that number, and the batch padded with other rounds of the run
     (planned, then dropped) until its queue holds that many lanes."""

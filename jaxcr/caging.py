@@ -128,7 +128,10 @@ def joint_increment(robot: Robot, q: jnp.ndarray, target: tg.Target, params: Par
         return -grad
     jtj = jac.T @ jac
     n = q.shape[-1]
-    lam = params.lm_damping * jnp.trace(jtj) / n + 1e-9
+    # the trace of J^T J as computed, added in a fixed order: XLA would otherwise fold
+    # ``trace(J^T J)`` into a reduction of J's squares, whose order depends on the batch
+    lam = params.lm_damping * vec.total(jnp.diagonal(jax.lax.optimization_barrier(jtj))) / n
+    lam = lam + 1e-9
     lm = -jnp.linalg.solve(jtj + lam * jnp.eye(n, dtype=q.dtype), grad) / params.dt
     return jnp.where(step >= params.gd_step, -grad, lm)
 

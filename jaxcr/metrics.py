@@ -79,13 +79,14 @@ def enveloping_angle(robot: Robot, kin: kinematics.Kinematics, target: tg.Target
     theta = jnp.arctan2(vec.dot(pts, e2), vec.dot(pts, e1))
     step = jnp.diff(theta)
     step = (step + jnp.pi) % (2 * jnp.pi) - jnp.pi
-    return jnp.abs(jnp.sum(step))
+    return jnp.abs(vec.total(step))  # a fixed order: batch-independent
 
 
 def plane_offset(robot: Robot, kin: kinematics.Kinematics, target: tg.Target, n_grasp: int):
     """Mean signed offset (m) of the grasping segments' backbone from the target's
     mid-plane, along the axis (Section 3.3 wants the grasping plane through O_tar)."""
-    return jnp.mean(tg.axial(target, _grasp_points(robot, kin, n_grasp)))
+    offsets = tg.axial(target, _grasp_points(robot, kin, n_grasp))
+    return vec.total(offsets) / offsets.shape[-1]  # a fixed order: batch-independent
 
 
 def grasp_chain(robot: Robot, kin: kinematics.Kinematics, n_grasp: int) -> jnp.ndarray:

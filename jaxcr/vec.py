@@ -16,6 +16,18 @@ def dot(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def total(a: jnp.ndarray) -> jnp.ndarray:
+    """``(...,)`` the sum over the last axis, added left to right.
+
+    The order is fixed by the expression: ``jnp.sum`` is an XLA reduction, whose
+    association XLA:CPU chooses by the batch's shape, so the same lane summed in batches
+    of 4 and of 64 can differ in the last bit (docs/MODEL.md, "Numerics")."""
+    out = a[..., 0]
+    for i in range(1, a.shape[-1]):
+        out = out + a[..., i]
+    return out
+
+
 def cross(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """``(..., 3)`` the cross product."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]

@@ -177,6 +177,21 @@ def test_enveloping_preset_caps_every_step_and_stops_only_when_encircled(envelop
     assert out.encircled[done].all()
 
 
+@pytest.mark.slow
+def test_enveloping_plans_do_not_depend_on_the_batch(enveloping_runs):
+    """The enveloping step is the same arithmetic in a batch of any size (its sums are
+    added in a fixed order, ``vec.total``; docs/MODEL.md, "Numerics"): the fixture's 24
+    plans (8 slots stepped at once, refilled every 16 steps) again in 6 slots stepped 2
+    at a time and refilled every 5 steps, bit for bit."""
+    ts, v, ref = enveloping_runs
+    n = 24
+    params = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,)), v.params)
+    out = engine.run(planner.make(v.robot, v.options), jnp.broadcast_to(C0, (n, 8)),
+                     ts.targets, params, engine.Settings(slots=6, chunk_steps=5, group=2))
+    for k, a, b in zip(ref._fields, out, ref):
+        np.testing.assert_array_equal(np.asarray(a), b, err_msg=k)
+
+
 def test_paper_presets_compile_the_paper_program():
     """The forms of ours are off in the paper's readings: their options are the defaults."""
     for name in ("literal", "paper_best", "physical"):
