@@ -9,6 +9,11 @@ identical, and the rounds that part, with the quantities that show why (the larg
 single-step joint change ``max_dq`` and the smallest clearance: a stiff repulsion
 spike amplifies rounding differences into different trajectories).
 
+It then checks every summary figure of B that has a 95 % interval in A's summary
+(the rates' Wilson ``_lo``/``_hi``, the means' ``_ci``: ``jaxcr.results.summary``) lies
+inside it, and lists those that do not: with the share of rounds of the same status and
+step count, issue 21's rule for a faster form that changes the rounding.
+
 With ``--exact`` it instead checks that every column both files hold is bitwise equal
 (floats compared as their 64-bit patterns), prints ``IDENTICAL: R rows x C columns`` and
 exits 0, or names the first column that differs and exits 1. ``--ignore COL,COL`` leaves
@@ -52,6 +57,28 @@ def compare(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFram
     cols = KEYS + ["status_a", "status_b", "steps_a", "steps_b", "max_dq_a", "max_dq_b",
                    "min_clearance_a", "min_clearance_b"]
     return table, m.loc[~m.same_status, cols]
+
+
+def summary_inside(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
+    """One row per (variant, figure) with a 95 % interval in summary ``a``: A's value,
+    the interval, B's value and whether it lies inside (``summarize``'s tables, indexed
+    by variant)."""
+    rows = []
+    for variant in a.index.intersection(b.index):
+        ra, rb = a.loc[variant], b.loc[variant]
+        for key in a.columns:
+            if f"{key}_lo" in a.columns and f"{key}_hi" in a.columns:
+                lo, hi = ra[f"{key}_lo"], ra[f"{key}_hi"]
+            elif f"{key}_ci" in a.columns:
+                lo, hi = ra[key] - ra[f"{key}_ci"], ra[key] + ra[f"{key}_ci"]
+            else:
+                continue
+            if key not in b.columns or not np.isfinite([lo, hi, rb[key]]).all():
+                continue
+            rows.append({"variant": variant, "figure": key, "a": ra[key], "lo": lo,
+                         "hi": hi, "b": rb[key],  # a Wilson bound of a rate of 1 may round to 1 - 1e-16
+                         "inside": bool(lo - 1e-12 <= rb[key] <= hi + 1e-12)})
+    return pd.DataFrame(rows)
 
 
 def same_rows(x: pd.Series, y: pd.Series) -> np.ndarray:
@@ -101,6 +128,8 @@ def main() -> None:
             if c in a.columns and c in b.columns:
                 print(f"  {c}: {int((~same_rows(a[c], b[c])).sum())} of {len(a)} rows differ")
         return
+    from jaxcr import results  # the summary's one owner
+
     table, parted = compare(load(args.a), load(args.b))
     print(table.to_string(float_format=lambda x: f"{x:.3f}"))
     print(f"\n{len(parted)} rounds with a different status; first {args.show}:")
@@ -109,6 +138,14 @@ def main() -> None:
     if len(parted):
         big = (parted[["max_dq_a", "max_dq_b"]].max(axis=1) > 0.1).mean()
         print(f"share of those with a single step > 0.1 rad in either run: {big:.0%}")
+    inside = summary_inside(results.load(args.a).summary().set_index("variant"),
+                            results.load(args.b).summary().set_index("variant"))
+    if len(inside):
+        out = inside[~inside.inside]
+        print(f"\nsummary figures of B inside A's 95 % intervals: {int(inside.inside.sum())} "
+              f"of {len(inside)}" + ("" if out.empty else "; outside:"))
+        if not out.empty:
+            print(out.to_string(index=False))
 
 
 if __name__ == "__main__":

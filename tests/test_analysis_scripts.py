@@ -43,6 +43,22 @@ def test_compare_runs_flags_parted_rounds():
     assert list(parted["round"]) == [2]
 
 
+def test_compare_runs_checks_summary_figures_against_the_intervals():
+    """Issue 21's rule: every figure of B with a 95 % interval in A's summary inside it
+    (rates by their Wilson bounds, means by their half-width; a bound that rounds below
+    a rate of 1 still admits 1)."""
+    cr = load("compare_runs")
+    a = pd.DataFrame(dict(success_rate=[0.9], success_rate_lo=[0.85],
+                          success_rate_hi=[1 - 1e-16], steps=[50.0], steps_ci=[3.0],
+                          rounds=[1000]), index=pd.Index(["v"], name="variant"))
+    b = a.copy()
+    b.loc["v", ["success_rate", "steps"]] = [1.0, 53.5]
+    got = cr.summary_inside(a, b).set_index("figure")
+    assert set(got.index) == {"success_rate", "steps"}  # rounds has no interval
+    assert got.loc["success_rate", "inside"] and not got.loc["steps", "inside"]
+    assert got.loc["steps", "lo"] == 47.0 and got.loc["steps", "hi"] == 53.0
+
+
 def test_ceiling_script_reads_encircled_and_compares_with_the_ceiling():
     """experiments/ceiling.py: the planner's rows are taken by round from the
     ``encircled`` column and refused when a round is missing or the targets differ; the
