@@ -32,7 +32,8 @@ from jaxcr import runtime
 def _args():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=1000, help="rounds per variant (paper: 1000)")
-    ap.add_argument("--part", type=int, default=250, help="rounds per engine call (CLI: 250)")
+    ap.add_argument("--part", type=int, default=1000,
+                    help="rounds per engine call (the Table 3 configs: 1000)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--float32", action="store_true", help="float32 (default float64)")
     ap.add_argument("--groups", default="64,16",

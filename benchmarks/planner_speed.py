@@ -3,7 +3,7 @@
 Runs, in one process, the Table 3 workload (two variants x ROUNDS rounds, ``paper_best``,
 compiled without FMA as the CLI compiles it) through
 
-  engine     -- ``engine.run`` on all devices, as the CLI runs it: parts of 250 rounds
+  engine     -- ``engine.run`` on all devices, as the CLI runs it: parts of 1000 rounds
                 (500 lanes), slots refilled from the queue on the device;
   engine/1   -- the same on one device;
   vmap-plan  -- one jitted ``vmap`` of ``planner.plan`` over all lanes (a vmapped
@@ -34,7 +34,8 @@ from jaxcr import runtime
 def _args():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=1000, help="rounds per variant (paper: 1000)")
-    ap.add_argument("--part", type=int, default=250, help="rounds per engine call (CLI: 250)")
+    ap.add_argument("--part", type=int, default=1000,
+                    help="rounds per engine call (the Table 3 configs: 1000)")
     ap.add_argument("--single", type=int, default=200, help="plans run one at a time")
     ap.add_argument("--python", type=int, default=20, help="plans run by a Python step loop")
     ap.add_argument("--float32", action="store_true", help="float32 (default float64)")

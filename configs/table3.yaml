@@ -4,7 +4,7 @@ name: table3
 seed: 0
 rounds: 1000
 precision: float64
-chunk_size: 250
+chunk_size: 1000         # one part: the engine's queue ends (its slow tail) once, not 4 times
 scenario:
   kind: box
   r_tar: 0.12
