@@ -4,7 +4,7 @@ Runs, in one process, the Table 3 workload (two variants x ROUNDS rounds, ``pape
 compiled without FMA as the CLI compiles it) through
 
   engine     -- ``engine.run`` on all devices, as the CLI runs it: parts of 1000 rounds
-                (500 lanes), slots refilled from the queue on the device;
+                (2000 lanes), slots refilled from the queue on the device;
   engine/1   -- the same on one device;
   vmap-plan  -- one jitted ``vmap`` of ``planner.plan`` over all lanes (a vmapped
                 while_loop runs every lane until the slowest is done);
