@@ -63,9 +63,9 @@ def default_slots(platform: str | None = None) -> int:
 
 
 #: Lanes stepped together by platform (``Settings.group``; ``benchmarks/enveloping_speed.py
-#: --group``: on CPU a step of 16 lanes costs per lane what one of 64 costs for the
-#: ``enveloping`` step, 1.1x for the paper's). Elsewhere (a GPU) every slot is stepped at
-#: once: not measured.
+#: --groups 64,32``: on 2 CPU cores groups of 32 made ``enveloping``'s Table 3 1.33x
+#: faster in parts of 250 rounds and 1.05x in one part, ``paper_best``'s 1.01x / 0.97x).
+#: Elsewhere (a GPU) every slot is stepped at once: not measured.
 DEFAULT_GROUP = {"cpu": 32}
 
 
@@ -225,7 +225,8 @@ def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool, group: int | 
             return front_step(c)
         # each group in turn is brought to the front, stepped if it is at or before the
         # group of the last running plan, and moved to the back: a step always runs at
-        # static offsets (XLA:CPU runs one at a dynamic offset about 1.4x slower)
+        # static offsets (XLA:CPU runs one at a dynamic offset 1.5x slower:
+        # benchmarks/group_step.py)
         running = c.state.status == pl.RUNNING
         last = jnp.max(jnp.where(running, jnp.arange(slots, dtype=jnp.int32), -1))
         n_groups = (last + group) // group

@@ -59,6 +59,22 @@ def test_compare_runs_checks_summary_figures_against_the_intervals():
     assert got.loc["steps", "lo"] == 47.0 and got.loc["steps", "hi"] == 53.0
 
 
+def test_slot_occupancy_replays_the_engine_schedule():
+    """experiments/slot_occupancy.py: plans of 8, 16 and 24 lane-steps in 2 slots refilled
+    every 8 steps: the 24-step plan runs alone for its last 16 steps, so every slot at
+    once computes 64 lane-steps, groups of 1 only the useful 48."""
+    import numpy as np
+
+    so = load("slot_occupancy")
+    lengths = np.array([8, 16, 24])
+    assert so.device_lane_steps(lengths, slots=2, chunk=8, group=2) == 64
+    assert so.device_lane_steps(lengths, slots=2, chunk=8, group=1) == 48
+    # two variants of 3 rounds, one part, one device: the lanes of both variants queue
+    useful, computed, slowest = so.occupancy([lengths - 1, lengths - 1], part=3, slots=2,
+                                             devices=1, chunk=8, group=1)
+    assert useful == computed == slowest == 96
+
+
 def test_ceiling_script_reads_encircled_and_compares_with_the_ceiling():
     """experiments/ceiling.py: the planner's rows are taken by round from the
     ``encircled`` column and refused when a round is missing or the targets differ; the
