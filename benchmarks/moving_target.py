@@ -10,6 +10,10 @@ FMA as the CLI compiles it. Three worlds on the same lanes:
                ``World``), no hold: the same program, other numbers;
   tumbling+hold -- as tumbling, with a 5 s hold (``Options.hold_steps = 50``: the
                enclosure test every period, the plan going on after the stop test).
+  free base  -- the static targets, the arm on a free-floating base of 20 times its mass
+               (``World(base="free", mass_ratio=20)``, ``Options.base = "free"``,
+               ``reaction = "aware"``: the generalized Jacobian; ``configs/floating_base.yaml``'s
+               ``aware_ratio_20``).
 
 It prints, for each, the cost per plan-step: one period of ``--lanes`` lanes
 (``jit(vmap(lane.step))``, mid-plan, ``--periods`` periods per repeat) and its ratio to
@@ -32,7 +36,8 @@ from jaxcr import runtime
 def _args():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=100, help="lanes (rounds) per world")
-    ap.add_argument("--part", type=int, default=250, help="lanes per engine call (CLI: 250)")
+    ap.add_argument("--part", type=int, default=250,
+                    help="lanes per engine call (the tumbling and floating configs: 250)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--rate", type=float, default=5.0, help="tumble rate (deg/s)")
     ap.add_argument("--lanes", type=int, default=64, help="lanes of the one-period timing")
@@ -66,9 +71,12 @@ def main() -> None:
     ts = scenarios.box_targets(0, rounds, r_tar=r_tar)
     q0 = np.tile(np.asarray(scenarios.C0_SPATIAL), (len(rounds), 1))
     tumbling = worlds.scenes(World(tumble_rate=ARGS.rate), 0, rounds, ts.targets)
+    free = dataclasses.replace(options, base="free", reaction="aware")
+    floating = worlds.scenes(World(base="free", mass_ratio=20.0), 0, rounds, ts.targets)
     cases = {"static": (planner.make(robot, options), ts.targets),
              "tumbling": (planner.make(robot, options), tumbling),
-             "tumbling+hold": (planner.make(robot, held), tumbling)}
+             "tumbling+hold": (planner.make(robot, held), tumbling),
+             "free base": (planner.make(robot, free), floating)}
 
     def run(name):
         pl, world = cases[name]
