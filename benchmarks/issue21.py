@@ -40,10 +40,16 @@ def steps(args) -> list[tuple[str, list[str]]]:
     py = sys.executable
     cli = ["configs/smoke.yaml"] if quick else ["configs/table3_enveloping.yaml",
                                                "configs/table3.yaml"]
-    tune = (["--set", "tune.population=4", "--set", "tune.rounds=16", "--set",
-             "tune.iterations=2", "--set", "tune.evaluation.rounds=4"] if quick else
-            ["--set", "tune.population=32", "--set", "tune.rounds=256", "--set",
-             "tune.iterations=3", "--set", "tune.evaluation.rounds=10"])
+    def sets(**kv):
+        return [a for k, v in kv.items() for a in ("--set", f"tune.{k}={v}")]
+
+    if quick:
+        tunes = {"configs/tune_enveloping.yaml": sets(population=4, rounds=16, iterations=2),
+                 "configs/tune_paper_best.yaml": sets(population=4, rounds=16, iterations=2)}
+    else:  # enveloping at paper_best's population (its config's is 16 x 128)
+        tunes = {"configs/tune_enveloping.yaml": sets(population=32, rounds=256, iterations=3),
+                 "configs/tune_paper_best.yaml": sets(iterations=3)}
+    evaluation = ["--set", f"tune.evaluation.rounds={4 if quick else 10}"]
     out = [
         ("1. enveloping vs paper_best per plan-step (Table 3)",
          [py, str(BENCH / "enveloping_speed.py"), "--repeat", rep, "--groups", "64,32"]
@@ -55,11 +61,9 @@ def steps(args) -> list[tuple[str, list[str]]]:
     for config in cli:
         out.append((f"3. the CLI cold and warm: {config}",
                     [py, str(BENCH / "startup.py"), "--config", config, "--repeat", "1"]))
-    for config, extra in (("configs/tune_enveloping.yaml", tune),
-                          ("configs/tune_paper_best.yaml",
-                           tune if quick else tune[6:])):  # paper_best: its own population
+    for config, extra in tunes.items():
         out.append((f"4. tuner iterations: {config}",
-                    [py, "-m", "jaxcr.tune", config, *extra, "--out",
+                    [py, "-m", "jaxcr.tune", config, *extra, *evaluation, "--out",
                      "{tmp}/" + Path(config).stem]))
     out.append(("5. the engine against one-at-a-time plans and a Python loop",
                 [py, str(BENCH / "planner_speed.py")]

@@ -75,8 +75,9 @@ def summary_inside(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
                 continue
             if key not in b.columns or not np.isfinite([lo, hi, rb[key]]).all():
                 continue
+            # a Wilson bound of a rate of 1 may round to 1 - 1e-16: 1e-12 of slack
             rows.append({"variant": variant, "figure": key, "a": ra[key], "lo": lo,
-                         "hi": hi, "b": rb[key],  # a Wilson bound of a rate of 1 may round to 1 - 1e-16
+                         "hi": hi, "b": rb[key],
                          "inside": bool(lo - 1e-12 <= rb[key] <= hi + 1e-12)})
     return pd.DataFrame(rows)
 

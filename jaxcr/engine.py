@@ -179,8 +179,10 @@ def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool, group: int | 
         s_new = s_new.replace(status=jnp.where(fresh, s_new.status, EMPTY))
         n_free = jnp.sum(free, dtype=jnp.int32)
         state = _select(free, s_new, c.state)
-        # the running plans first (a stable order), so a step skips the groups behind them
-        order = jnp.argsort(state.status != pl.RUNNING, stable=True)
+        # with groups, the running plans first (a stable order), so a step skips the
+        # groups behind them; without, the slots stay where they are
+        order = (jnp.arange(state.status.shape[0]) if group is None
+                 else jnp.argsort(state.status != pl.RUNNING, stable=True))
         return c._replace(
             state=_take(state, order),
             target=_take(_select(free, t_new, c.target), order),
