@@ -434,7 +434,7 @@ def run(config: str | Path | Mapping | cfg.Config, out: str | Path | None = None
         resolved = cfg.resolve(conf)
         storage.check_out_dir(folder if out is None else out, resolved.digest, resume,
                               overwrite)
-        preflight.check(resolved)
+        preflight.check(resolved, compile_run=not resume)
         if not conf.engine.cpu_fma and not rt.cpu_fma_disabled:
             warnings.warn("engine.cpu_fma: false cannot take effect: JAX started before "
                           "jaxcr.run (results may differ from the CLI's in the last bits)",

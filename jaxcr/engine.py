@@ -19,7 +19,9 @@ refill cadence, the device count or the other plans (bitwise, with the CLI's no-
 flag: every plan's arithmetic is the same whatever batch it runs in).
 
 What compiles is said as it happens: ``on_compile`` (per program: the CLI's lines) and
-``compile_notice`` (one line when a call really compiles: ``jaxcr.plan``).
+``compile_notice`` (one line when a call really compiles: ``jaxcr.plan``). ``prepare``
+compiles a call's programs ahead, beside other work (the CLI's first-step checks), and
+the call that then uses them hears how they were got.
 
 Length: one module because the loop, its compiled programs and what a caller hears of
 their compilation (``on_compile``, the cache hits, ``compile_watch``) are one contract.
@@ -33,6 +35,7 @@ import logging
 import math
 import os
 import sys
+import threading
 import time
 from typing import Callable, NamedTuple
 
@@ -309,14 +312,22 @@ class _Compiled:
     def __init__(self, fn, name: str, static=None, donate_argnums: tuple[int, ...] = ()):
         self.fn, self.name, self.programs = fn, name, {}
         self.static, self.donate = static, donate_argnums
+        self.untold: dict = {}  # signature -> how ``prepare`` got its program, not yet said
 
     def __call__(self, *args, on_compile=None):
+        return self.ready(*args, on_compile=on_compile)(*args)
+
+    def ready(self, *args, on_compile=None, tell: bool = True) -> Callable:
+        """The compiled program for these arguments' signature (compiled, or loaded,
+        now if this object has not compiled it yet). ``tell=False`` (``prepare``) keeps
+        what ``on_compile`` would hear for the first call that tells, so a run's lines
+        come where it uses the program (an input refused meanwhile is one line)."""
         leaves, tree = jax.tree.flatten(args)
         key = (tree, tuple((np.shape(a), a.dtype if hasattr(a, "dtype") else type(a),
                             getattr(a, "sharding", None)) for a in leaves))
         program = self.programs.get(key)
         if program is None:
-            if on_compile is not None:
+            if on_compile is not None and tell:
                 on_compile(self.name, None)
             with _cache_hits() as hits:
                 t0 = time.perf_counter()
@@ -324,11 +335,18 @@ class _Compiled:
                                                      self.donate)  # tracing, or its file
                 t1 = time.perf_counter()
                 program = lowered.compile()
+            done = (time.perf_counter() - t0, hits[0] > 0, t1 - t0, stored)
             self.programs[key] = program
+            if not tell:
+                self.untold[key] = done
+            elif on_compile is not None:
+                on_compile(self.name, done)
+        elif tell and key in self.untold:
+            done = self.untold.pop(key)
             if on_compile is not None:
-                on_compile(self.name, (time.perf_counter() - t0, hits[0] > 0, t1 - t0,
-                                        stored))
-        return program(*args)
+                on_compile(self.name, None)
+                on_compile(self.name, done)
+        return program
 
 
 #: The event ``jax.monitoring`` records when a program is loaded from the persistent
@@ -340,11 +358,13 @@ CACHE_HIT_EVENT = "/jax/compilation_cache/cache_hits"
 def _cache_hits():
     """Count the programs loaded from the persistent compilation cache inside the block:
     yields a one-element list that the count goes to. The ``jax.monitoring`` listener is
-    registered on entry and unregistered on exit (nothing is registered at import)."""
-    hits = [0]
+    registered on entry and unregistered on exit (nothing is registered at import), and
+    counts this thread's loads only (JAX records them in the thread that compiles;
+    ``prepare`` compiles beside other work)."""
+    hits, here = [0], threading.get_ident()
 
     def count(event: str, **_) -> None:
-        if event == CACHE_HIT_EVENT:
+        if event == CACHE_HIT_EVENT and threading.get_ident() == here:
             hits[0] += 1
 
     jax.monitoring.register_event_listener(count)
@@ -363,15 +383,16 @@ QUIET_ENV = "JAXCR_QUIET"  #: ``1`` silences ``compile_notice``
 
 
 class _Misses(logging.Filter):
-    """On ``MISS_LOGGER``: calls ``on_miss`` for a miss record; passes only the records
-    at or above ``level`` (the logger's level before ``compile_watch`` lowered it)."""
+    """On ``MISS_LOGGER``: calls ``on_miss`` for a miss record of thread ``thread``;
+    passes only the records at or above ``level`` (the logger's level before
+    ``compile_watch`` lowered it)."""
 
-    def __init__(self, on_miss: Callable[[], None], level: int):
+    def __init__(self, on_miss: Callable[[], None], level: int, thread: int):
         super().__init__()
-        self.on_miss, self.level = on_miss, level
+        self.on_miss, self.level, self.thread = on_miss, level, thread
 
     def filter(self, record: logging.LogRecord) -> bool:
-        if str(record.msg).startswith(MISS_RECORD):
+        if str(record.msg).startswith(MISS_RECORD) and record.thread == self.thread:
             self.on_miss()
         return record.levelno >= self.level
 
@@ -384,8 +405,9 @@ def compile_watch(notice: Callable[[], None]):
     off, once a program is lowered: ``LOWERED_EVENT``). A program loaded from the cache
     calls nothing (its ``CACHE_HIT_EVENT`` comes only once it is loaded, so the miss,
     not the hit, says beforehand). JAX's compiler logger is set to DEBUG inside the
-    block, its records below its former level dropped as before."""
-    spent = [False]
+    block, its records below its former level dropped as before. Only this thread's
+    compilations count (JAX logs and records them in the thread that compiles)."""
+    spent, here = [False], threading.get_ident()
 
     def fire() -> None:
         spent[0], was = True, spent[0]
@@ -393,11 +415,12 @@ def compile_watch(notice: Callable[[], None]):
             notice()
 
     def lowered(event: str, *_, **__) -> None:
-        if event == LOWERED_EVENT and not jax.config.jax_compilation_cache_dir:
+        if (event == LOWERED_EVENT and not jax.config.jax_compilation_cache_dir
+                and threading.get_ident() == here):
             fire()
 
     log = logging.getLogger(MISS_LOGGER)
-    level, misses = log.level, _Misses(fire, log.getEffectiveLevel())
+    level, misses = log.level, _Misses(fire, log.getEffectiveLevel(), here)
     log.addFilter(misses)
     log.setLevel(logging.DEBUG)
     jax.monitoring.register_event_duration_secs_listener(lowered)
@@ -440,8 +463,20 @@ def _zeros(shapes, n: int, lead: int):
         lambda s: np.zeros((lead * n,) + tuple(s.shape[1:]), s.dtype), shapes)
 
 
-def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices,
-           on_chunk, on_compile, recording: bool):
+class _Setup(NamedTuple):
+    """A call's programs and its first arguments, on the device(s) (``_setup``)."""
+
+    advance: "_Compiled"
+    finish: "_Compiled"
+    carry: "_Carry"
+    queue: tuple
+    n_valid: jax.Array
+    n_chunks: jax.Array
+    order: np.ndarray  # (B,) the queue position of each plan
+
+
+def _setup(planner: pl.Planner, q0, targets, params, settings: Settings, devices,
+           recording: bool) -> _Setup:
     settings = Settings(*settings).check()
     q0 = np.asarray(q0)
     n = q0.shape[0]
@@ -487,21 +522,57 @@ def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices
                        else settings.group)
     advance, finish = _programs(lane, settings.chunk_steps, devices, recording, static,
                                 None if group == slots else group)
-    queue_d, n_valid_d, carry = put(queue), put(n_valid), put(carry)
     n_chunks = jnp.asarray(max(1, settings.poll_steps // settings.chunk_steps), jnp.int32)
-    done = 0
+    order = np.argsort(np.where(real, plan, n + pos))[:n]  # queue position of each plan
+    return _Setup(advance, finish, put(carry), put(queue), put(n_valid), n_chunks, order)
+
+
+def _drive(planner: pl.Planner, q0, targets, params, settings: Settings, devices,
+           on_chunk, on_compile, recording: bool):
+    got = _setup(planner, q0, targets, params, settings, devices, recording)
+    n = len(got.order)
+    carry, done = got.carry, 0
     while done < n:
-        carry = advance(carry, queue_d, n_valid_d, n_chunks, on_compile=on_compile)
+        carry = got.advance(carry, got.queue, got.n_valid, got.n_chunks,
+                            on_compile=on_compile)
         done = int(np.sum(np.asarray(carry.done)))
         if on_chunk is not None:
             on_chunk(done, n)
-    out = finish(carry.results, queue_d[1], on_compile=on_compile)
+    out = got.finish(carry.results, got.queue[1], on_compile=on_compile)
     recs = carry.records
-    order = np.argsort(np.where(real, plan, n + pos))[:n]  # queue position of each plan
-    out = pl.Outcome(*(np.asarray(v)[order] for v in out))
+    out = pl.Outcome(*(np.asarray(v)[got.order] for v in out))
     if recs is not None:
-        recs = pl.Trajectory(*(np.asarray(v)[order] for v in recs))
+        recs = pl.Trajectory(*(np.asarray(v)[got.order] for v in recs))
     return out, recs
+
+
+def prepare(planner: pl.Planner, q0: np.ndarray, targets: tg.Target, params: Params,
+            settings: Settings = Settings(), devices: list | None = None,
+            recording: bool = False) -> None:
+    """Compile (or load) the programs ``run`` (``record`` with ``recording``) would for
+    these arguments, the loop and the outcome side by side, without planning: a later
+    call of the same shapes, planner, settings and devices starts at once, and its
+    ``on_compile`` hears then how each program was got (compiled or loaded, in how
+    many seconds). Safe beside other JAX work in other threads: the CLI compiles a
+    run's programs this way while its first-step checks compile theirs
+    (``runner.compiling``). Arguments as ``run``; only their shapes and dtypes matter."""
+    got = _setup(planner, q0, targets, params, settings, devices, recording)
+    failed: list[BaseException] = []
+
+    def outcome() -> None:  # beside the loop: XLA compiles outside Python's lock
+        try:
+            got.finish.ready(got.carry.results, got.queue[1], tell=False)
+        except BaseException as exc:  # noqa: BLE001 -- raised in the caller's thread
+            failed.append(exc)
+
+    thread = threading.Thread(target=outcome, name="jaxcr-compile-outcome", daemon=True)
+    thread.start()
+    try:
+        got.advance.ready(got.carry, got.queue, got.n_valid, got.n_chunks, tell=False)
+    finally:
+        thread.join()
+    if failed:
+        raise failed[0]
 
 
 def run(

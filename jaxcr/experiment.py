@@ -193,7 +193,9 @@ def prepare(args: argparse.Namespace) -> tuple[cfg.Resolved, Path]:
     else:
         storage.check_out_dir(args.out if args.out is not None else out, resolved.digest,
                               args.resume, args.overwrite)
-    preflight.check(resolved)
+    # the first part's programs compile beside the first-step check's own
+    preflight.check(resolved, compile_run=not (args.shard or args.resume
+                                               or args.backend == "ray"))
     return resolved, out
 
 

@@ -34,9 +34,10 @@ would cost. Each refuses with a ``ConfigError`` naming the field to change.
   The actual first move ``max_j |q1_j - q0_j|`` (``q1 = planner.physics(...).q``: caps,
   step control and joint limits applied) is reported beside the update
   (``FirstStep``; ``check`` puts them in ``Estimate.first_steps``), for information.
-  Each of the two functions (the update, the first period) compiles once per
-  (robot, options) for ``PROBE_LANES`` lanes; the rule is checked for every variant
-  before any first period runs.
+  The update and the first period are one compiled program per (robot, options) for
+  ``PROBE_LANES`` lanes (``first_steps_at``); the rule is checked for every variant
+  before any first period is judged. ``first_updates`` alone (``jaxcr.plan``'s rule on
+  its own lanes) is a smaller program of its own.
 
   With ``objective="lm"`` (the ``enveloping`` preset) the caging increment is the
   damped Gauss-Newton step divided by ``dt``, so its first update ``dt dQ`` does not
@@ -289,7 +290,7 @@ def _lanes(params: Params, q0, targets, dtype):
     return q0, host_t, params.broadcast(q0.shape[0], dtype)
 
 
-#: Compiled first-step functions each of ``_update_function`` and ``_period_function``
+#: Compiled first-step functions each of ``_update_function`` and ``_first_step_function``
 #: keeps (least recently used dropped first): one per (robot, options) group of a run, as
 #: ``planner.make`` keeps its planners (``planner.CACHE_SIZE``).
 FUNCTION_CACHE_SIZE = planner.CACHE_SIZE
@@ -307,15 +308,30 @@ def _update_function(robot: Robot, raw: Options):
 
 
 @functools.lru_cache(maxsize=FUNCTION_CACHE_SIZE)
-def _period_function(robot: Robot, options: Options):
-    """jit(vmap) of the first period ``planner.physics(robot, q, target, params, options,
-    0)``: ``(max_j |q1_j - q_j|, finite)`` per lane, finite as the planner tests it
-    (``q1`` and the observed gap)."""
+def _first_step_function(robot: Robot, options: Options):
+    """jit(vmap) of the first update (``_update_function``'s) and the first period
+    ``planner.physics(robot, q, target, params, options, 0)`` in one program:
+    ``(update (2S,), max_j |q1_j - q_j|, finite)`` per lane, finite as the planner tests
+    it (``q1`` and the observed gap). One program, not two: for the ``enveloping`` preset
+    on 2 cores it compiles in 30 s where an update and a period program took 13 s + 27 s
+    (XLA computes their common part, the increment, once), with the same values bit for
+    bit (``tests/test_preflight.py``)."""
+    raw = _raw(options)
+
     def one(q, target, params):
+        free = params.replace(max_joint_step=jnp.full_like(params.dt, jnp.inf))
+        update = planner.physics(robot, q, target, free, raw, 0).q - q
         tr = planner.physics(robot, q, target, params, options, 0)
         finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(tr.observation.gap)
-        return jnp.max(jnp.abs(tr.q - q)), finite
-    return warmstart.jit(jax.vmap(one), "first period", (robot, options))
+        return update, jnp.max(jnp.abs(tr.q - q)), finite
+    return warmstart.jit(jax.vmap(one), "first step", (robot, options))
+
+
+def _raw(options: Options) -> Options:
+    """``options`` for the first update: ``dQ`` does not depend on the step control, the
+    joint limits or ``max_steps``, so every variant that differs only in those shares
+    one compiled update."""
+    return dataclasses.replace(options, step_control="cap", joint_limits="none", max_steps=1)
 
 
 def first_updates(robot: Robot, options: Options, params: Params, q0: np.ndarray,
@@ -331,10 +347,7 @@ def first_updates(robot: Robot, options: Options, params: Params, q0: np.ndarray
       params: ``Params`` with scalar or ``(B,)`` leaves.
     """
     q0, host_t, pars = _lanes(params, q0, targets, dtype)
-    # dQ does not depend on the step control, the joint limits or max_steps: one
-    # compiled function for every variant that differs only in those
-    raw = dataclasses.replace(options, step_control="cap", joint_limits="none", max_steps=1)
-    return _batched(_update_function(robot, raw), q0, host_t, pars)
+    return _batched(_update_function(robot, _raw(options)), q0, host_t, pars)
 
 
 def first_moves(robot: Robot, options: Options, params: Params, q0: np.ndarray,
@@ -344,10 +357,19 @@ def first_moves(robot: Robot, options: Options, params: Params, q0: np.ndarray,
     and joint limits applied), and ``(B,)`` whether that first step is finite (``q1``
     and the observed gap: what the planner tests before it stops a lane as
     ``non_finite``). Arguments as ``first_updates``."""
+    _, move, finite = first_steps_at(robot, options, params, q0, targets, dtype)
+    return move, finite
+
+
+def first_steps_at(robot: Robot, options: Options, params: Params, q0: np.ndarray,
+                   targets, dtype=np.float64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``first_updates`` and ``first_moves`` in one compiled program
+    (``_first_step_function``): ``(B, 2S)`` updates, ``(B,)`` moves, ``(B,)`` finite.
+    Arguments as ``first_updates``."""
     q0, host_t, pars = _lanes(params, q0, targets, dtype)
-    func = _period_function(robot, dataclasses.replace(options, max_steps=1))
-    move, finite = _batched(func, q0, host_t, pars)
-    return move.astype(np.float64), finite.astype(bool)
+    func = _first_step_function(robot, dataclasses.replace(options, max_steps=1))
+    update, move, finite = _batched(func, q0, host_t, pars)
+    return update, move.astype(np.float64), finite.astype(bool)
 
 
 def _update_sizes(update: np.ndarray) -> np.ndarray:
@@ -383,11 +405,12 @@ def _starts(v, n: int, dtype) -> np.ndarray:
     return np.tile(np.asarray(v.c0, dtype), (n, 1))
 
 
-def _variant_updates(resolved: Resolved) -> list[np.ndarray]:
-    """Per variant, ``first_updates`` from its C0 over the probe targets."""
+def _variant_first_steps(resolved: Resolved) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per variant, ``first_steps_at`` from its C0 over the probe targets: ``(update,
+    move, finite)``."""
     dtype = resolved.dtype
     probes, n = _probes(resolved)
-    return [first_updates(v.robot, v.options, v.params, _starts(v, n, dtype), probes, dtype)
+    return [first_steps_at(v.robot, v.options, v.params, _starts(v, n, dtype), probes, dtype)
             for v in resolved.variants]
 
 
@@ -406,24 +429,20 @@ def first_steps(resolved: Resolved) -> dict[str, float]:
     ``first_step_sizes``) from its C0 over ``scenarios.probe_targets`` (the rule's
     quantity; ``first_step_report`` adds the actual move)."""
     return {v.name: float(np.minimum(_update_sizes(u), float(v.params.max_joint_step)).max())
-            for v, u in zip(resolved.variants, _variant_updates(resolved))}
+            for v, (u, _, _) in zip(resolved.variants, _variant_first_steps(resolved))}
 
 
 def first_step_report(resolved: Resolved) -> dict[str, FirstStep]:
     """Per variant: its first planning period (``FirstStep``: the unconstrained update,
     the rule's step, the actual move through ``planner.physics``), checking nothing."""
-    return _report(resolved, _variant_updates(resolved), strict=False)
+    return _report(resolved, _variant_first_steps(resolved), strict=False)
 
 
-def _report(resolved: Resolved, updates: list[np.ndarray], strict: bool) -> dict[str, FirstStep]:
-    dtype = resolved.dtype
-    probes, n = _probes(resolved)
+def _report(resolved: Resolved, steps: list, strict: bool) -> dict[str, FirstStep]:
     out = {}
-    for i, (v, update) in enumerate(zip(resolved.variants, updates)):
-        move, finite = first_moves(v.robot, v.options, v.params, _starts(v, n, dtype),
-                                   probes, dtype)
+    for i, (v, (update, move, finite)) in enumerate(zip(resolved.variants, steps)):
         if strict and not finite.any():
-            raise _non_finite(resolved, i, update, dtype)
+            raise _non_finite(resolved, i, update, resolved.dtype)
         out[v.name] = _summary(v, update, move, finite)
     return out
 
@@ -483,10 +502,10 @@ def _non_finite(resolved: Resolved, index: int, update: np.ndarray, dtype) -> Co
 def check_first_step(resolved: Resolved) -> dict[str, FirstStep]:
     """``first_step_report``, or a ``ConfigError``: naming the ``dt`` of the first variant
     whose first update would exceed the joint range ``2 q_max`` (every variant's update
-    is checked before any first period is run), or the field most likely responsible
+    is checked before any first period is judged), or the field most likely responsible
     for a variant whose first step is non-finite at every probe target."""
-    updates = _variant_updates(resolved)
-    for i, (v, update) in enumerate(zip(resolved.variants, updates)):
+    steps = _variant_first_steps(resolved)
+    for i, (v, (update, _, _)) in enumerate(zip(resolved.variants, steps)):
         span = 2 * float(v.robot.q_max)
         step = float(np.minimum(_update_sizes(update), float(v.params.max_joint_step)).max())
         if step > span and resolved.config.limits.first_step == "warn":
@@ -501,7 +520,7 @@ def check_first_step(resolved: Resolved) -> dict[str, FirstStep]:
                 f"range 2 q_max = {span:.4g} rad (variant {v.name!r}: max|dt dQ(C0)| = "
                 f"{step:.3g} rad, dQ the planner's increment); lower dt or set "
                 f"params.max_joint_step (or limits.first_step: warn), got {v.params.dt:g}")
-    return _report(resolved, updates, strict=True)
+    return _report(resolved, steps, strict=True)
 
 
 class FirstStepWarning(UserWarning):
@@ -509,8 +528,12 @@ class FirstStepWarning(UserWarning):
     ``warn``: it is planned anyway."""
 
 
-def check(resolved: Resolved) -> Estimate:
+def check(resolved: Resolved, compile_run: bool = False) -> Estimate:
     """``check_budget`` then ``check_first_step``; returns the estimate with
-    ``first_steps`` set."""
+    ``first_steps`` set. ``compile_run``: the run's first part compiles meanwhile, beside
+    the first-step check's own program (``runner.compiling``; the CLI and ``jaxcr.run``),
+    once the budget has passed."""
     est = check_budget(resolved)
-    return est._replace(first_steps=check_first_step(resolved))
+    with runner.compiling(resolved, enabled=compile_run):
+        steps = check_first_step(resolved)
+    return est._replace(first_steps=steps)

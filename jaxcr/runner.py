@@ -19,10 +19,12 @@ builds the new run in a sibling folder and swaps it in only when it is complete.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -124,12 +126,7 @@ def plan_lanes(
     """
     n = len(starts[0]) if len(starts) else 0
     planned: list[Planned | None] = [None] * len(members)
-    for group in group_variants(members):
-        lead = members[group[0]]
-        args = (pl.make(lead.robot, lead.options),
-                np.concatenate([starts[i] for i in group]),
-                jax.tree.map(lambda *a: np.concatenate(a), *[scenes[i] for i in group]),
-                Params.stack([members[i].params for i in group], n, dtype), settings)
+    for group, args in _batches(members, scenes, starts, dtype, settings):
         if record:
             out, traj = engine.record(*args, on_compile=on_compile)
         else:
@@ -141,6 +138,65 @@ def plan_lanes(
     return planned
 
 
+def _batches(members: Sequence[ResolvedVariant], scenes: Sequence[Scene],
+             starts: Sequence[np.ndarray], dtype: type, settings: engine.Settings):
+    """``plan_lanes``'s batches: per (robot, Options) group of members, ``(the members'
+    indices, engine.run's arguments)``."""
+    n = len(starts[0]) if len(starts) else 0
+    for group in group_variants(members):
+        lead = members[group[0]]
+        yield group, (pl.make(lead.robot, lead.options),
+                      np.concatenate([starts[i] for i in group]),
+                      jax.tree.map(lambda *a: np.concatenate(a), *[scenes[i] for i in group]),
+                      Params.stack([members[i].params for i in group], n, dtype), settings)
+
+
+def _round_lanes(resolved: Resolved, rounds: np.ndarray):
+    """``(targets, scenes, starts)`` of every variant on ``rounds``."""
+    ts = round_targets(resolved, rounds)
+    scenes = round_scenes(resolved, resolved.variants, ts)
+    starts = [start_configurations(resolved, rounds, v.c0) for v in resolved.variants]
+    return ts, scenes, starts
+
+
+def prepare_rounds(resolved: Resolved, rounds: np.ndarray) -> None:
+    """Compile (or load) the programs ``plan_rounds(resolved, rounds)`` runs, planning
+    nothing (``engine.prepare``; ``plan_rounds``' ``on_compile`` hears of them)."""
+    _, scenes, starts = _round_lanes(resolved, rounds)
+    for _, args in _batches(resolved.variants, scenes, starts, resolved.dtype,
+                            settings(resolved)):
+        engine.prepare(*args)
+
+
+@contextlib.contextmanager
+def compiling(resolved: Resolved, enabled: bool = True):
+    """Compile the first part's programs (``prepare_rounds``) in a thread while the
+    block runs: the CLI's and ``jaxcr.run``'s first-step checks (``preflight.check``)
+    compile their own program meanwhile, and XLA compiles outside Python's lock, so the
+    two compilations share the cores (README, "Speed"). On leaving, the thread is
+    waited for; an error of the block wins, else the thread's is raised.
+    ``enabled=False``: nothing."""
+    if not enabled or resolved.n_rounds == 0:
+        yield
+        return
+    failed: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            prepare_rounds(resolved, next(part_rounds(resolved)))
+        except BaseException as exc:  # noqa: BLE001 -- handed to the caller's thread
+            failed.append(exc)
+
+    thread = threading.Thread(target=work, name="jaxcr-compile", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        thread.join()
+    if failed:
+        raise failed[0]
+
+
 def plan_rounds(
     resolved: Resolved,
     rounds: np.ndarray,
@@ -149,9 +205,7 @@ def plan_rounds(
 ) -> pd.DataFrame:
     """Plan every variant on the given rounds (``plan_lanes``); returns the
     ``runs.parquet`` rows, in variant order, then rounds."""
-    ts = round_targets(resolved, rounds)
-    scenes = round_scenes(resolved, resolved.variants, ts)
-    starts = [start_configurations(resolved, rounds, v.c0) for v in resolved.variants]
+    ts, scenes, starts = _round_lanes(resolved, rounds)
     planned = plan_lanes(resolved.variants, scenes, starts, resolved.dtype,
                          settings(resolved), on_chunk=on_chunk, on_compile=on_compile)
     return pd.concat([results.outcome_rows(resolved.config.seed, v.name, ts, p.outcome,

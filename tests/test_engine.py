@@ -213,6 +213,45 @@ def test_compiling_leaves_no_listener_and_compiles_once():
     assert monitoring.get_event_listeners() == before
 
 
+def test_prepare_compiles_what_run_then_uses(box, monkeypatch):
+    """``engine.prepare`` compiles the loop and the outcome for a call's shapes; ``run``
+    with the same shapes (other values) then lowers nothing, and its ``on_compile``
+    hears how ``prepare`` got the loop, once."""
+    n = len(box.round)
+    q0 = np.tile(np.asarray(C0), (n, 1))
+    settings = engine.Settings(slots=4, chunk_steps=8)  # a loop no other test compiles
+    engine.prepare(planner.make(ROBOT, OPTS), q0, box.targets, Params(), settings)
+    lowered = []
+    real = engine.warmstart.lower
+    monkeypatch.setattr(engine.warmstart, "lower",
+                        lambda *a, **k: lowered.append(a[2]) or real(*a, **k))
+    told = []
+    out = run(q0, box.targets, Params(k_atto=0.5), settings,
+              on_compile=lambda *a: told.append(a))
+    assert lowered == [] and out["status"].shape == (n,)
+    loop = [done for name, done in told if name == "planner loop"]
+    assert len(loop) == 2 and loop[0] is None and len(loop[1]) == 4, told
+    run(q0, box.targets, Params(), settings, on_compile=lambda *a: told.append(a))
+    assert len([name for name, _ in told if name == "planner loop"]) == 2  # told once
+
+
+def test_cache_hits_count_this_threads_loads_only():
+    """A program loaded from the persistent cache by another thread (``prepare`` beside
+    the first-step checks) does not make this thread's compile read as a load."""
+    import threading
+
+    from jax._src import monitoring
+
+    with engine._cache_hits() as hits:
+        other = threading.Thread(target=monitoring.record_event,
+                                 args=(engine.CACHE_HIT_EVENT,))
+        other.start()
+        other.join()
+        assert hits == [0]
+        monitoring.record_event(engine.CACHE_HIT_EVENT)
+    assert hits == [1]
+
+
 _COMPILE = textwrap.dedent(
     """
     import sys

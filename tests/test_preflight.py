@@ -7,10 +7,11 @@ from __future__ import annotations
 import math
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxcr import caging, fields, preflight, presets, results, scenarios
+from jaxcr import caging, fields, planner, preflight, presets, results, scenarios
 from jaxcr import config as cfg
 
 Q_SPAN = 2 * math.pi / 3  # 2 q_max of the paper's robot
@@ -238,6 +239,24 @@ def test_first_moves_flag_the_non_finite_lane_alone():
     assert np.all(clean > 0)
 
 
+def test_the_first_step_program_gives_the_update_and_the_period_bit_for_bit():
+    """``first_steps_at`` computes the update and the first period in one program: the
+    same values as the update's own program and as the period traced alone."""
+    v, q0, probes, n = _probe_lanes(resolved())
+    update, move, finite = preflight.first_steps_at(v.robot, v.options, v.params, q0, probes)
+    np.testing.assert_array_equal(
+        update, preflight.first_updates(v.robot, v.options, v.params, q0, probes))
+
+    def period(q, target, params):
+        tr = planner.physics(v.robot, q, target, params, v.options, 0)
+        return jnp.max(jnp.abs(tr.q - q)), jnp.all(jnp.isfinite(tr.q))
+
+    alone, ok = jax.jit(jax.vmap(period))(q0, probes, v.params.broadcast(n))
+    np.testing.assert_array_equal(move, np.asarray(alone))
+    np.testing.assert_array_equal(finite, np.asarray(ok))
+    assert finite.all() and np.all(move > 0)
+
+
 @pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 def test_a_dt_beyond_the_precision_is_refused_naming_dt():
     """float32: ``dt = 1e39`` is ``inf``; capped, the first move is ``inf * 0 = NaN`` at every
@@ -248,6 +267,6 @@ def test_a_dt_beyond_the_precision_is_refused_naming_dt():
 
 
 def test_the_compiled_first_step_functions_are_bounded():
-    for func in (preflight._update_function, preflight._period_function):
+    for func in (preflight._update_function, preflight._first_step_function):
         assert func.cache_info().maxsize == preflight.FUNCTION_CACHE_SIZE
     assert 0 < preflight.FUNCTION_CACHE_SIZE < 1000

@@ -75,3 +75,56 @@ def test_compute_parts_of_a_shard_writes_only_its_block(tmp_path):
     for i in (1, 2):
         pd.testing.assert_frame_equal(storage.read_part(tmp_path / "s", m, i),
                                       storage.read_part(tmp_path / "w", whole, i))
+
+
+def test_compiling_beside_a_block_waits_and_raises_the_threads_error(monkeypatch):
+    """``runner.compiling``: the first part's programs compile in a thread while the
+    block runs, the thread is waited for, an error of the block wins over the
+    thread's, and the thread's is raised after a clean block; disabled, nothing runs."""
+    import pytest
+
+    resolved, _ = _tuner()
+    seen = []
+
+    def fake(res, rounds):
+        seen.append(tuple(rounds))
+        if len(seen) > 1:
+            raise RuntimeError("thread failed")
+
+    monkeypatch.setattr(runner, "prepare_rounds", fake)
+    with runner.compiling(resolved):
+        pass
+    first = tuple(next(runner.part_rounds(resolved)))
+    assert seen == [first]
+    with pytest.raises(RuntimeError, match="thread failed"):
+        with runner.compiling(resolved):
+            pass
+    with pytest.raises(KeyError, match="block failed"):
+        with runner.compiling(resolved):
+            raise KeyError("block failed")
+    assert len(seen) == 3
+    with runner.compiling(resolved, enabled=False):
+        pass
+    assert len(seen) == 3
+
+
+def test_prepared_rounds_plan_without_compiling(monkeypatch):
+    """``prepare_rounds`` compiles the programs ``plan_rounds`` then runs: planning the
+    same rounds lowers nothing again, and its ``on_compile`` hears of each program once
+    (how ``prepare`` got it)."""
+    from jaxcr import engine
+
+    resolved, _ = _tuner()
+    rounds = np.arange(3)
+    runner.prepare_rounds(resolved, rounds)
+    lowered = []
+    real = engine.warmstart.lower
+    monkeypatch.setattr(engine.warmstart, "lower",
+                        lambda *a, **k: lowered.append(a[2]) or real(*a, **k))
+    told = []
+    rows = runner.plan_rounds(resolved, rounds, on_compile=lambda *a: told.append(a))
+    assert len(rows) == 3 * len(resolved.variants) and lowered == []
+    starts = [name for name, done in told if done is None]
+    assert len(starts) == len(set(starts)) == len(told) // 2, told
+    rows = runner.plan_rounds(resolved, rounds, on_compile=lambda *a: told.append(a))
+    assert len(told) == 2 * len(starts)  # told once
