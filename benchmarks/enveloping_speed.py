@@ -12,7 +12,11 @@ stepped together; ``64``, the slot count, steps all slots at once as before issu
 groups) and prints the speed-up of each against the first.
 
     python benchmarks/enveloping_speed.py [--rounds 1000] [--repeat 3] [--float32]
-                                          [--groups 64,16]
+                                          [--groups 64,16] [--with clearance_jacobian=normal]
+
+``--with NAME=VALUE`` adds ``enveloping`` with that ``Options`` field to the same run and
+prints its speed against ``enveloping`` and how often the two agree per plan (status,
+step count): a faster form's measurement, side by side.
 
 The same workload's other costs have their own benchmarks: ``startup.py --config
 configs/table3_enveloping.yaml`` (cold and warm CLI), ``moving_target.py`` (a tumbling
@@ -38,6 +42,8 @@ def _args():
     ap.add_argument("--float32", action="store_true", help="float32 (default float64)")
     ap.add_argument("--groups", default="64,16",
                     help="comma-separated engine.Settings.group values (64: no grouping)")
+    ap.add_argument("--with", dest="with_", default=None, metavar="NAME=VALUE",
+                    help="also run enveloping with this Options field set")
     return ap.parse_args()
 
 
@@ -53,12 +59,13 @@ from jaxcr.params import Options, Params  # noqa: E402
 from jaxcr.robot import Robot  # noqa: E402
 
 
-def workload(name: str, dtype, robot: Robot, r_tar: float = 0.12):
-    """``(planner, parts)``: preset ``name``'s planner and the Table 3 lanes in CLI parts
-    (each ``(q0, targets, params)``; targets resampled as the preset's config does not
-    matter here: the same box draws for both presets)."""
+def workload(name: str, dtype, robot: Robot, r_tar: float = 0.12, extra: dict | None = None):
+    """``(planner, parts)``: preset ``name``'s planner (``extra``: ``Options`` fields set on
+    top) and the Table 3 lanes in CLI parts (each ``(q0, targets, params)``; targets
+    resampled as the preset's config does not matter here: the same box draws for both
+    presets)."""
     p = presets.preset(name)
-    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
+    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **{**p["options"], **(extra or {})})
     base = Params(**p["params"])
     variants = [base.replace(k_atto=2.0), base.replace(k_atto=0.0)]
     parts = []
@@ -80,8 +87,12 @@ def main() -> None:
           f"{os.getloadavg()[0]:.1f}", flush=True)
     groups = [int(g) for g in ARGS.groups.split(",")]
     runs = {}
-    for name in ("paper_best", "enveloping"):
-        pl, parts = workload(name, dtype, robot)
+    names = {"paper_best": ("paper_best", None), "enveloping": ("enveloping", None)}
+    if ARGS.with_:
+        field, value = ARGS.with_.split("=", 1)
+        names[f"enveloping+{value}"] = ("enveloping", {field: value})
+    for name, (preset, extra) in names.items():
+        pl, parts = workload(preset, dtype, robot, extra=extra)
         for g in groups:
             settings = engine.Settings(group=g)
             t0 = time.perf_counter()
@@ -90,16 +101,17 @@ def main() -> None:
             steps = np.concatenate([o.steps for o in outs])
             halvings = np.concatenate([o.backtracks for o in outs])
             runs[name, g] = (pl, parts, settings, int(steps.sum()) + len(steps),
-                             int(halvings.sum()), [], np.concatenate([o.status for o in outs]))
+                             int(halvings.sum()), [], np.concatenate([o.status for o in outs]),
+                             steps)
             print(f"{name} group {g}: first call incl. compilation {first:.1f} s", flush=True)
     for _ in range(ARGS.repeat):  # interleaved, so a change of load hits all alike
-        for (pl, parts, settings, _, _, times, _) in runs.values():
+        for (pl, parts, settings, _, _, times, _, _) in runs.values():
             t0 = time.perf_counter()
             jax.block_until_ready([engine.run(pl, *p, settings=settings).steps
                                    for p in parts])
             times.append(time.perf_counter() - t0)
     rate, wall = {}, {}
-    for (name, g), (_, parts, _, useful, halvings, times, status) in runs.items():
+    for (name, g), (_, parts, _, useful, halvings, times, status, _) in runs.items():
         rate[name, g], wall[name, g] = useful / np.median(times), np.median(times)
         n = sum(p[0].shape[0] for p in parts)
         same = "" if g == groups[0] else (
@@ -114,6 +126,13 @@ def main() -> None:
             print(f"{name} group {g} / group {groups[0]}: "
                   f"{wall[name, groups[0]] / wall[name, g]:.2f}x faster")
     g = groups[-1]
+    for name in list(names)[2:]:
+        a, b = runs["enveloping", g], runs[name, g]
+        half = len(a[6]) // 2  # with posture, then without
+        agree = [f"status {np.mean(a[6][k] == b[6][k]):.1%} / steps {np.mean(a[7][k] == b[7][k]):.1%}"
+                 for k in (slice(None, half), slice(half, None))]
+        print(f"{name} / enveloping: {wall['enveloping', g] / wall[name, g]:.2f}x faster "
+              f"(group {g}); per plan, with / without posture: {'; '.join(agree)}")
     ratio = rate["paper_best", g] / rate["enveloping", g]
     print(f"enveloping plan-step = {ratio:.1f} paper_best plan-steps (group {g}; goal <= 4)")
     print(f"enveloping Table 3 after compilation: {wall['enveloping', g]:.2f} s "
