@@ -230,6 +230,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m jaxcr.experiment"
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted: nothing was written", file=sys.stderr, flush=True)
+        return 128 + int(signal.SIGINT)
     signal.signal(signal.SIGTERM, cli.raise_interrupted)
     replacing = args.overwrite and storage.read_manifest(out) is not None
     t0 = time.perf_counter()

@@ -174,7 +174,8 @@ def compiling(resolved: Resolved, enabled: bool = True):
     block runs: the CLI's and ``jaxcr.run``'s first-step checks (``preflight.check``)
     compile their own program meanwhile, and XLA compiles outside Python's lock, so the
     two compilations share the cores (README, "Speed"). On leaving, the thread is
-    waited for; an error of the block wins, else the thread's is raised.
+    waited for, on Ctrl-C too (saying so: a process that exits while XLA compiles
+    aborts); an error of the block wins, else the thread's is raised.
     ``enabled=False``: nothing."""
     if not enabled or resolved.n_rounds == 0:
         yield
@@ -192,6 +193,10 @@ def compiling(resolved: Resolved, enabled: bool = True):
     try:
         yield
     finally:
+        # waited for even on Ctrl-C: a process that exits while XLA compiles aborts
+        if thread.is_alive() and sys.exc_info()[0] is KeyboardInterrupt:
+            print("interrupted: waiting for the compilation under way to end",
+                  file=sys.stderr, flush=True)
         thread.join()
     if failed:
         raise failed[0]

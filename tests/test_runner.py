@@ -108,6 +108,24 @@ def test_compiling_beside_a_block_waits_and_raises_the_threads_error(monkeypatch
     assert len(seen) == 3
 
 
+def test_compiling_waits_for_its_thread_on_ctrl_c_and_says_so(monkeypatch, capsys):
+    """Ctrl-C in the block: the thread is still waited for (a process that exits while
+    XLA compiles aborts), a line says so, and the interrupt goes on."""
+    import time
+
+    import pytest
+
+    resolved, _ = _tuner()
+    ended = []
+    monkeypatch.setattr(runner, "prepare_rounds",
+                        lambda res, rounds: (time.sleep(0.3), ended.append(True)))
+    with pytest.raises(KeyboardInterrupt):
+        with runner.compiling(resolved):
+            raise KeyboardInterrupt
+    assert ended == [True]
+    assert "interrupted: waiting for the compilation under way to end" in capsys.readouterr().err
+
+
 def test_prepared_rounds_plan_without_compiling(monkeypatch):
     """``prepare_rounds`` compiles the programs ``plan_rounds`` then runs: planning the
     same rounds lowers nothing again, and its ``on_compile`` hears of each program once
