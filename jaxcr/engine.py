@@ -466,9 +466,9 @@ def _zeros(shapes, n: int, lead: int):
 class _Setup(NamedTuple):
     """A call's programs and its first arguments, on the device(s) (``_setup``)."""
 
-    advance: "_Compiled"
-    finish: "_Compiled"
-    carry: "_Carry"
+    advance: _Compiled
+    finish: _Compiled
+    carry: _Carry
     queue: tuple
     n_valid: jax.Array
     n_chunks: jax.Array
@@ -557,19 +557,32 @@ def prepare(planner: pl.Planner, q0: np.ndarray, targets: tg.Target, params: Par
     run's programs this way while its first-step checks compile theirs
     (``runner.compiling``). Arguments as ``run``; only their shapes and dtypes matter."""
     got = _setup(planner, q0, targets, params, settings, devices, recording)
+    with beside(lambda: got.finish.ready(got.carry.results, got.queue[1], tell=False)):
+        got.advance.ready(got.carry, got.queue, got.n_valid, got.n_chunks, tell=False)
+
+
+@contextlib.contextmanager
+def beside(work: Callable[[], object]):
+    """Run ``work()`` in a thread while the block runs (XLA compiles outside Python's
+    lock, so two compilations share the cores). On leaving, the thread is waited for,
+    on Ctrl-C too, saying so on stderr: a process that exits while XLA compiles in
+    another thread aborts. An error of the block wins, else ``work``'s is raised here."""
     failed: list[BaseException] = []
 
-    def outcome() -> None:  # beside the loop: XLA compiles outside Python's lock
+    def run() -> None:
         try:
-            got.finish.ready(got.carry.results, got.queue[1], tell=False)
+            work()
         except BaseException as exc:  # noqa: BLE001 -- raised in the caller's thread
             failed.append(exc)
 
-    thread = threading.Thread(target=outcome, name="jaxcr-compile-outcome", daemon=True)
+    thread = threading.Thread(target=run, name="jaxcr-compile", daemon=True)
     thread.start()
     try:
-        got.advance.ready(got.carry, got.queue, got.n_valid, got.n_chunks, tell=False)
+        yield
     finally:
+        if thread.is_alive() and sys.exc_info()[0] is KeyboardInterrupt:
+            print("interrupted: waiting for the compilation under way to end",
+                  file=sys.stderr, flush=True)
         thread.join()
     if failed:
         raise failed[0]

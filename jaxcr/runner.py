@@ -24,7 +24,6 @@ import math
 import os
 import shutil
 import sys
-import threading
 import time
 import warnings
 from pathlib import Path
@@ -174,32 +173,13 @@ def compiling(resolved: Resolved, enabled: bool = True):
     block runs: the CLI's and ``jaxcr.run``'s first-step checks (``preflight.check``)
     compile their own program meanwhile, and XLA compiles outside Python's lock, so the
     two compilations share the cores (README, "Speed"). On leaving, the thread is
-    waited for, on Ctrl-C too (saying so: a process that exits while XLA compiles
-    aborts); an error of the block wins, else the thread's is raised.
-    ``enabled=False``: nothing."""
+    waited for, on Ctrl-C too (``engine.beside``); an error of the block wins, else the
+    thread's is raised. ``enabled=False``: nothing."""
     if not enabled or resolved.n_rounds == 0:
         yield
         return
-    failed: list[BaseException] = []
-
-    def work() -> None:
-        try:
-            prepare_rounds(resolved, next(part_rounds(resolved)))
-        except BaseException as exc:  # noqa: BLE001 -- handed to the caller's thread
-            failed.append(exc)
-
-    thread = threading.Thread(target=work, name="jaxcr-compile", daemon=True)
-    thread.start()
-    try:
+    with engine.beside(lambda: prepare_rounds(resolved, next(part_rounds(resolved)))):
         yield
-    finally:
-        # waited for even on Ctrl-C: a process that exits while XLA compiles aborts
-        if thread.is_alive() and sys.exc_info()[0] is KeyboardInterrupt:
-            print("interrupted: waiting for the compilation under way to end",
-                  file=sys.stderr, flush=True)
-        thread.join()
-    if failed:
-        raise failed[0]
 
 
 def plan_rounds(

@@ -96,12 +96,10 @@ def test_compiling_beside_a_block_waits_and_raises_the_threads_error(monkeypatch
         pass
     first = tuple(next(runner.part_rounds(resolved)))
     assert seen == [first]
-    with pytest.raises(RuntimeError, match="thread failed"):
-        with runner.compiling(resolved):
-            pass
-    with pytest.raises(KeyError, match="block failed"):
-        with runner.compiling(resolved):
-            raise KeyError("block failed")
+    with pytest.raises(RuntimeError, match="thread failed"), runner.compiling(resolved):
+        pass
+    with pytest.raises(KeyError, match="block failed"), runner.compiling(resolved):
+        raise KeyError("block failed")
     assert len(seen) == 3
     with runner.compiling(resolved, enabled=False):
         pass
@@ -119,9 +117,8 @@ def test_compiling_waits_for_its_thread_on_ctrl_c_and_says_so(monkeypatch, capsy
     ended = []
     monkeypatch.setattr(runner, "prepare_rounds",
                         lambda res, rounds: (time.sleep(0.3), ended.append(True)))
-    with pytest.raises(KeyboardInterrupt):
-        with runner.compiling(resolved):
-            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt), runner.compiling(resolved):
+        raise KeyboardInterrupt
     assert ended == [True]
     assert "interrupted: waiting for the compilation under way to end" in capsys.readouterr().err
 
