@@ -313,9 +313,9 @@ def _first_step_function(robot: Robot, options: Options):
     ``planner.physics(robot, q, target, params, options, 0)`` in one program:
     ``(update (2S,), max_j |q1_j - q_j|, finite)`` per lane, finite as the planner tests
     it (``q1`` and the observed gap). One program, not two: for the ``enveloping`` preset
-    on 2 cores it compiles in 30 s where an update and a period program took 13 s + 27 s
-    (XLA computes their common part, the increment, once), with the same values bit for
-    bit (``tests/test_preflight.py``)."""
+    on 2 cores it is traced and compiled in 24 s where an update and a period program
+    took 10.5 s + 17.4 s (XLA computes their common part, the increment, once), with the same
+    values bit for bit (``tests/test_preflight.py``; ``benchmarks/first_step_compile.py``)."""
     raw = _raw(options)
 
     def one(q, target, params):
