@@ -132,9 +132,11 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     ``2^-BISECTION_STEPS`` around a minimiser, and the best of its midpoint and the
     segment's ends is returned (distance error below ``2^-(BISECTION_STEPS + 1)`` times
     the segment's length: the distance is 1-Lipschitz). The bracket's lower end is the
-    only state (the width after ``k`` steps is ``2^-k``), so the steps are one chain of
-    elementwise operations that XLA fuses into one kernel, with one square root per
-    step. The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
+    only state (the width after ``k`` steps is ``2^-k``), so a step is one elementwise
+    kernel with one square root, run ``BISECTION_STEPS`` times by a ``fori_loop``: the
+    same values as the 30 steps unrolled into one chain, a third of the program, and
+    faster on XLA:CPU (the unrolled chain was fused twice over, once for ``t`` and once
+    for the distance; docs/SPEED.md, "The bisection as a loop"). The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
     squared radial distance ``rho^2(t)`` (a quadratic), ``w_r = rho - r`` and
     ``w_a = |a| - h``: outside the solid ``f = |max(w, 0)|``, whose slope has the sign
     of ``max(w_r, 0) rho rho' + max(w_a, 0) rho |a|'`` (``rho rho'`` is the quadratic's
@@ -170,9 +172,12 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     shape = jnp.broadcast_shapes(jnp.shape(p0)[:-1], jnp.shape(p1)[:-1],
                                  jnp.shape(centre)[:-1], jnp.shape(radius))
     lo = jnp.zeros(shape, jnp.result_type(p0, p1))
-    for k in range(BISECTION_STEPS):  # lo stays a dyadic fraction: no rounding in it
-        mid = lo + 0.5 ** (k + 1)
-        lo = jnp.where(slope(mid) < 0, mid, lo)
+
+    def bisect(k, lo):  # lo stays a dyadic fraction: no rounding in it
+        mid = lo + jnp.ldexp(jnp.ones((), lo.dtype), -(k + 1))  # lo + 2^-(k+1), exact
+        return jnp.where(slope(mid) < 0, mid, lo)
+
+    lo = jax.lax.fori_loop(0, BISECTION_STEPS, bisect, lo)
     t = lo + 0.5 ** (BISECTION_STEPS + 1)
     f_t, f_lo, f_hi = g(t), g(jnp.zeros_like(t)), g(jnp.ones_like(t))
     t = jnp.where(f_lo < f_t, 0.0, t)  # a minimum at an end is taken exactly there
