@@ -47,9 +47,12 @@ def unit(a: jnp.ndarray, eps: float = 1e-12) -> jnp.ndarray:
 
 def matmul(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """``(..., 3, 3)`` product of 3x3 matrices."""
+    # each entry sliced out once (the same products and sums, a smaller program to trace)
+    a_ = [[a[..., i, k] for k in range(3)] for i in range(3)]
+    b_ = [[b[..., k, j] for j in range(3)] for k in range(3)]
     rows = [
-        jnp.stack([a[..., i, 0] * b[..., 0, j] + a[..., i, 1] * b[..., 1, j]
-                   + a[..., i, 2] * b[..., 2, j] for j in range(3)], -1)
+        jnp.stack([a_[i][0] * b_[0][j] + a_[i][1] * b_[1][j] + a_[i][2] * b_[2][j]
+                   for j in range(3)], -1)
         for i in range(3)
     ]
     return jnp.stack(rows, -2)
