@@ -61,6 +61,9 @@ def steps(args) -> list[tuple[str, list[str]]]:
     for config in cli:
         out.append((f"3. the CLI cold and warm: {config}",
                     [py, str(BENCH / "startup.py"), "--config", config, "--repeat", "1"]))
+    for preset in ("enveloping", "paper_best"):
+        out.append((f"3. the step as a program: {preset}",
+                    [py, str(BENCH / "program_size.py"), "--preset", preset]))
     for config, extra in tunes.items():
         out.append((f"4. tuner iterations: {config}",
                     [py, "-m", "jaxcr.tune", config, *extra, *evaluation, "--out",

@@ -133,10 +133,11 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     segment's ends is returned (distance error below ``2^-(BISECTION_STEPS + 1)`` times
     the segment's length: the distance is 1-Lipschitz). The bracket's lower end is the
     only state (the width after ``k`` steps is ``2^-k``), so a step is one elementwise
-    kernel with one square root, run ``BISECTION_STEPS`` times by a ``fori_loop``: the
-    same values as the 30 steps unrolled into one chain, a third of the program, and
-    faster on XLA:CPU (the unrolled chain was fused twice over, once for ``t`` and once
-    for the distance; docs/SPEED.md, "The bisection as a loop"). The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
+    kernel with one square root. On CPU a ``fori_loop`` runs it ``BISECTION_STEPS``
+    times: the same values as the steps unrolled into one chain (which XLA:CPU fused
+    twice over, once for ``t`` and once for the distance), a smaller program, faster to
+    compile and to run (docs/SPEED.md, "The bisection as a loop"); on other platforms
+    the steps stay unrolled (``jax.lax.platform_dependent``). The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
     squared radial distance ``rho^2(t)`` (a quadratic), ``w_r = rho - r`` and
     ``w_a = |a| - h``: outside the solid ``f = |max(w, 0)|``, whose slope has the sign
     of ``max(w_r, 0) rho rho' + max(w_a, 0) rho |a|'`` (``rho rho'`` is the quadratic's
@@ -177,7 +178,16 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
         mid = lo + jnp.ldexp(jnp.ones((), lo.dtype), -(k + 1))  # lo + 2^-(k+1), exact
         return jnp.where(slope(mid) < 0, mid, lo)
 
-    lo = jax.lax.fori_loop(0, BISECTION_STEPS, bisect, lo)
+    def unrolled(lo):
+        for k in range(BISECTION_STEPS):
+            lo = bisect(k, lo)
+        return lo
+
+    # a loop on CPU; elsewhere the steps stay unrolled, as they were before the loop
+    # (a GPU runs each pass of a loop as its own kernel; not measured there)
+    lo = jax.lax.platform_dependent(
+        lo, cpu=lambda lo: jax.lax.fori_loop(0, BISECTION_STEPS, bisect, lo),
+        default=unrolled)
     t = lo + 0.5 ** (BISECTION_STEPS + 1)
     f_t, f_lo, f_hi = g(t), g(jnp.zeros_like(t)), g(jnp.ones_like(t))
     t = jnp.where(f_lo < f_t, 0.0, t)  # a minimum at an end is taken exactly there

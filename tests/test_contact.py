@@ -85,6 +85,39 @@ def test_segment_cylinder_is_within_its_stated_error(p0, p1, r, h, direction):
         assert abs(float(d) - exact) <= tol, (a, b, float(d), exact)
 
 
+def test_bisection_loop_equals_the_unrolled_steps(monkeypatch):
+    """The CPU's loop and the unrolled steps other platforms run give the same distances
+    and parameters bit for bit (jit, batched, and under forward-mode derivatives)."""
+    rng = np.random.default_rng(3)
+    n = 512
+    p0 = rng.normal(size=(n, 3)) * 0.2
+    p1 = p0 + rng.normal(size=(n, 3)) * 0.1
+    p1[:64] = p0[:64] + np.array([0.0, 0.0, 0.3])  # along the axis
+    centre, axis = np.zeros((n, 3)), np.tile([0.0, 0.0, 1.0], (n, 1))
+    r, h = np.full(n, 0.08), np.full(n, 0.12)
+    args = [jnp.asarray(x) for x in (p0, p1, centre, axis, r, h)]
+
+    def run():
+        value = jax.jit(contact.segment_cylinder)(*args)
+        slope = jax.jit(lambda a: jax.jvp(lambda x: contact.segment_cylinder(
+            x, *args[1:])[0], (a,), (jnp.ones_like(a),))[1])(args[0])
+        return [np.asarray(x) for x in (*value, slope)]
+
+    looped = run()
+    calls = []
+
+    def other_platform(*a, default, **platforms):
+        calls.append(1)
+        return default(*a)
+
+    monkeypatch.setattr(jax.lax, "platform_dependent", other_platform)
+    jax.clear_caches()  # trace again, through the patched choice
+    unrolled = run()
+    assert calls  # the unrolled steps were traced
+    for a, b in zip(looped, unrolled):
+        assert a.view(np.int64).tolist() == b.view(np.int64).tolist()
+
+
 @settings(max_examples=60, deadline=None)
 @given(point, point, point, point)
 def test_segment_segment_is_the_dense_minimum(p0, p1, q0, q1):
