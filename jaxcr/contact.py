@@ -134,9 +134,9 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     the segment's length: the distance is 1-Lipschitz). The bracket's lower end is the
     only state (the width after ``k`` steps is ``2^-k``), so a step is one elementwise
     kernel with one square root. On CPU a ``fori_loop`` runs it ``BISECTION_STEPS``
-    times: the same values as the steps unrolled into one chain (which XLA:CPU fused
-    twice over, once for ``t`` and once for the distance), a smaller program, faster to
-    compile and to run (docs/SPEED.md, "The bisection as a loop"); on other platforms
+    times: the same values as the steps unrolled into one chain (which XLA:CPU compiled
+    into a kernel per step), a smaller program, faster to compile and to run
+    (docs/SPEED.md, "The bisection as a loop"); on other platforms
     the steps stay unrolled (``jax.lax.platform_dependent``). The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
     squared radial distance ``rho^2(t)`` (a quadratic), ``w_r = rho - r`` and
     ``w_a = |a| - h``: outside the solid ``f = |max(w, 0)|``, whose slope has the sign
