@@ -38,12 +38,8 @@ ARGS = _args()
 RT = runtime.configure("float64", cpu_fma=False, compilation_cache=False, cpu_devices=1)
 
 import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 
-from jaxcr import grasping, planner, presets, scenarios  # noqa: E402
-from jaxcr.params import Options, Params  # noqa: E402
-from jaxcr.robot import Robot  # noqa: E402
+import table3_lanes  # noqa: E402  (benchmarks/table3_lanes.py)
 
 
 def _subjaxprs(eqn):
@@ -74,13 +70,8 @@ def _count(jaxpr, lines: collections.Counter) -> None:
 
 
 def main() -> None:
-    b, robot, r_tar = ARGS.lanes, Robot(), 0.12
-    p = presets.preset(ARGS.preset)
-    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
-    params = Params.stack([Params(**p["params"]).replace(k_atto=2.0)], b, np.float64)
-    targets = scenarios.box_targets(0, np.arange(b), r_tar=r_tar, dtype=np.float64).targets
-    pl = planner.make(robot, options)
-    state = jax.vmap(pl.lane.init)(jnp.tile(jnp.asarray(scenarios.C0_SPATIAL), (b, 1)), targets)
+    b = ARGS.lanes
+    _, _, params, targets, pl, state = table3_lanes.lanes(ARGS.preset, b)
     period = jax.vmap(lambda s, t, p: pl.lane.step(s, t, p)[0])
     lines: collections.Counter = collections.Counter()
     t0 = time.perf_counter()

@@ -1,0 +1,37 @@
+"""The Table 3 lanes the one-period benchmarks share (import it after ``runtime.configure``).
+
+``lanes(preset, b)``: box targets of seed 0 (r_tar = 0.12 m), the spatial C0, K_atto = 2,
+the preset's options and parameters, its planner and every lane's initial state.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxcr import grasping, planner, presets, scenarios
+from jaxcr.params import Options, Params
+from jaxcr.robot import Robot
+
+
+class Lanes(NamedTuple):
+    robot: Robot
+    options: Options
+    params: Params  # (b,) leaves
+    targets: object  # (b,) target leaves
+    planner: planner.Planner
+    state: object  # (b,) planner state leaves
+
+
+def lanes(preset: str, b: int, r_tar: float = 0.12) -> Lanes:
+    robot = Robot()
+    p = presets.preset(preset)
+    options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
+    params = Params.stack([Params(**p["params"]).replace(k_atto=2.0)], b, np.float64)
+    targets = scenarios.box_targets(0, np.arange(b), r_tar=r_tar, dtype=np.float64).targets
+    pl = planner.make(robot, options)
+    state = jax.vmap(pl.lane.init)(jnp.tile(jnp.asarray(scenarios.C0_SPATIAL), (b, 1)), targets)
+    return Lanes(robot, options, params, targets, pl, state)
