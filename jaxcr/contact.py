@@ -136,10 +136,11 @@ def segment_cylinder(p0, p1, centre, axis, radius, half_length):
     kernel with one square root. On CPU a ``fori_loop`` runs it ``BISECTION_STEPS``
     times: the same values as the steps unrolled into one chain (which XLA:CPU compiled
     into a kernel per step), a smaller program, faster to compile and to run
-    (docs/SPEED.md, "The bisection as a loop"); on other platforms
-    the steps stay unrolled (``jax.lax.platform_dependent``). The subgradient, with the axial coordinate ``a(t)`` (a line in ``t``), the
-    squared radial distance ``rho^2(t)`` (a quadratic), ``w_r = rho - r`` and
-    ``w_a = |a| - h``: outside the solid ``f = |max(w, 0)|``, whose slope has the sign
+    (docs/SPEED.md, "The bisection as a loop"); on other platforms the steps stay
+    unrolled (``jax.lax.platform_dependent``). The subgradient, with the axial
+    coordinate ``a(t)`` (a line in ``t``), the squared radial distance ``rho^2(t)`` (a
+    quadratic), ``w_r = rho - r`` and ``w_a = |a| - h``: outside the solid
+    ``f = |max(w, 0)|``, whose slope has the sign
     of ``max(w_r, 0) rho rho' + max(w_a, 0) rho |a|'`` (``rho rho'`` is the quadratic's
     half slope, no division); inside, ``f = max(w_r, w_a)`` and the larger one's slope.
     ``t`` is under ``stop_gradient``; the distance is differentiable in ``p0, p1`` and

@@ -97,8 +97,8 @@ def test_bisection_loop_equals_the_unrolled_steps(monkeypatch):
     r, h = np.full(n, 0.08), np.full(n, 0.12)
     args = [jnp.asarray(x) for x in (p0, p1, centre, axis, r, h)]
 
-    def run():
-        value = jax.jit(contact.segment_cylinder)(*args)
+    def run():  # fresh functions each call, so each traces anew
+        value = jax.jit(lambda *a: contact.segment_cylinder(*a))(*args)
         slope = jax.jit(lambda a: jax.jvp(lambda x: contact.segment_cylinder(
             x, *args[1:])[0], (a,), (jnp.ones_like(a),))[1])(args[0])
         return [np.asarray(x) for x in (*value, slope)]
@@ -111,7 +111,6 @@ def test_bisection_loop_equals_the_unrolled_steps(monkeypatch):
         return default(*a)
 
     monkeypatch.setattr(jax.lax, "platform_dependent", other_platform)
-    jax.clear_caches()  # trace again, through the patched choice
     unrolled = run()
     assert calls  # the unrolled steps were traced
     for a, b in zip(looped, unrolled):
