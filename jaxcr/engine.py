@@ -14,7 +14,9 @@ core) the queue is dealt round-robin over them (plan ``i`` to device ``i % D``) 
 device runs its own loop on its own slots (``jax.shard_map``; no communication).
 
 Only the one-lane functions of ``Planner.lane`` are vectorised here (``jax.vmap``), so
-any ``physics`` runs unchanged. A plan's result does not depend on the slot count, the
+any ``physics`` runs unchanged. The ``vmap`` over the lanes stepped together is named
+``GROUP_AXIS`` and ``Lane.step`` gets the name (``group``), so a step may skip work that
+no running lane of the batch needs (the escape steps of ``stepping.backtrack``). A plan's result does not depend on the slot count, the
 refill cadence, the device count or the other plans (bitwise, with the CLI's no-FMA
 flag: every plan's arithmetic is the same whatever batch it runs in).
 
@@ -50,6 +52,11 @@ from jaxcr.params import Params
 
 #: Status of a slot that holds no plan (engine-internal; never in a result).
 EMPTY = -1
+
+#: The ``axis_name`` of the ``jax.vmap`` over the lanes stepped together (a group, or
+#: all of a device's slots): ``Lane.step`` gets it as ``group`` and may skip work that
+#: no running lane of the batch needs (``planner.observed_step``).
+GROUP_AXIS = "lanes"
 
 
 #: Default slots per device by platform (``benchmarks/planner_speed.py --slots``: on CPU
@@ -164,7 +171,7 @@ def _device_loop(lane: pl.Lane, chunk_steps: int, recording: bool, group: int | 
     device (local shapes). ``group``: lanes stepped together (it divides the slot count;
     ``None``: all of them)."""
     init = jax.vmap(lane.init)
-    step = jax.vmap(lane.step)
+    step = jax.vmap(functools.partial(lane.step, group=GROUP_AXIS), axis_name=GROUP_AXIS)
     row = jax.vmap(lane.record)
 
     def refill(c: _Carry, queue, n_valid) -> _Carry:

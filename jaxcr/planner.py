@@ -29,7 +29,7 @@ files.
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple, Protocol
+from typing import Callable, NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
@@ -323,6 +323,7 @@ def physics(
     robot: Robot, q: jnp.ndarray, target: World, params: Params, options: Options,
     step: jnp.ndarray | int = 0, holding: jnp.ndarray | bool = False,
     base: sv.Pose | None = None,
+    anyone: Callable[[jnp.ndarray], jnp.ndarray] | None = None,
 ) -> Transition:
     """One planning period of one lane at ``q`` (planning step ``step``): observe, then
     move (Figure 5).
@@ -353,6 +354,10 @@ def physics(
     be certified clear of them as of the target), and with ``cap`` the next
     observation certifies the move from them with the arm's motion bound. The paper's
     fields (eq. 27-34) do not see them.
+    ``anyone`` (``need -> bool``; ``observed_step``'s with a ``group``): whether any
+    running lane stepped together with this one needs a piece of work; where no lane
+    does, the whole group skips it (``stepping.backtrack``'s escape candidates), with
+    the same results. ``None``: every lane does all of it.
     Observes the gap (eq. 24), the exact clearances (``contact``: the link tubes against
     the solid target and against each other) and the stop test (``caging.stop``) at
     ``q``, then moves by ``q + dt dQ`` (eq. 35) with ``dQ`` from eq. (34) (plus the
@@ -395,9 +400,10 @@ def physics(
                                          _reaction_view(robot, world, pose, q, seen, params)
                                          if free and options.reaction == "aware" else None,
                                          obstacles)
-    escape = None
+    slid = None  # dQ before the slide: its escape step is computed where it is measured
     if options.step_control == "slide":
-        dq, escape = stepping.slide(robot, q, kin, dq, seen, params, obstacles)
+        slid = dq
+        dq, _ = stepping.slide(robot, q, kin, slid, seen, params, obstacles)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
     if options.hold_steps > 0:
         if free:  # the body's velocity at the key points, in the mount frame
@@ -409,12 +415,17 @@ def physics(
         ride = stepping.follow(robot, q, kin, tgt, surface, world.period, params)
         tracking = holding | stop  # from the period the stop test first holds in
         delta = jnp.where(tracking, ride, delta)
-        if escape is not None:
-            escape = jnp.where(tracking, ride, escape)
     reach = params.max_cable_speed * world.period
     delta = stepping.cable_limit(robot, q, delta, reach)
-    if escape is not None:
-        escape = stepping.cable_limit(robot, q, escape, reach)
+    escape = None
+    if slid is not None:
+        def escape():
+            """``(2S,)`` the escape step (``stepping.slide``), held and cable-limited as
+            ``delta``; ``stepping.backtrack`` calls it only where it measures it."""
+            e = stepping.slide(robot, q, kin, slid, seen, params, obstacles)[1]
+            if options.hold_steps > 0:
+                e = jnp.where(tracking, ride, e)
+            return stepping.cable_limit(robot, q, e, reach)
 
     def limit(x):
         return jnp.clip(x, -robot.q_max, robot.q_max) if options.joint_limits == "clip" else x
@@ -432,7 +443,7 @@ def physics(
     else:  # certified here; the next look adds only the end's clearance (a stall: the
         # target's motion towards the standing arm)
         move = stepping.backtrack(robot, q, kin, delta, links, after, options.backtracks,
-                                  limit, escape, spread, obstacles, o_links)
+                                  limit, escape, spread, obstacles, o_links, anyone)
         bound = jnp.where(move.stalled, spread, jnp.zeros_like(links))
         if obstacles is not None:  # certified (a stall: the arm stands still)
             o_bound = jnp.zeros_like(links)
@@ -520,12 +531,22 @@ def step(
 
 
 def observed_step(
-    robot: Robot, state: PlanState, target: World, params: Params, options: Options
+    robot: Robot, state: PlanState, target: World, params: Params, options: Options,
+    group: str | None = None,
 ) -> tuple[PlanState, Observation]:
-    """``step`` plus what it observed (``rollout`` records it; ``step`` drops it)."""
+    """``step`` plus what it observed (``rollout`` records it; ``step`` drops it).
+
+    ``group``: the name of the ``jax.vmap`` axis of the lanes stepped together
+    (``LaneStep``), or ``None``. With it, work that no running lane of the group needs is
+    skipped for all of them (``physics``'s ``anyone``: a ``psum`` over the axis)."""
     q = state.q
     holding = state.encircled_at >= 0
-    tr = physics(robot, q, target, params, options, state.step, holding, state.base)
+    running = state.status == RUNNING
+    anyone = None
+    if group is not None:
+        def anyone(need):
+            return jax.lax.psum((need & running).astype(jnp.int32), group) > 0
+    tr = physics(robot, q, target, params, options, state.step, holding, state.base, anyone)
     g, c = tr.observation.gap, tr.observation.clearance
     finite = jnp.all(jnp.isfinite(tr.q)) & jnp.isfinite(g)
     first = ~holding & tr.stop
@@ -571,7 +592,6 @@ def observed_step(
                                   state.max_cable_speed),
         **_obstacle_tracks(state, tr, moves),
     )
-    running = state.status == RUNNING
     return jax.tree.map(lambda a, b: jnp.where(running, a, b), new, state), tr.observation
 
 
@@ -836,14 +856,18 @@ class LaneStep(Protocol):
       state: the lane's ``PlanState`` (as ``LaneInit`` returns it).
       target: the lane's ``World`` (``Target`` or ``Scene``). params: the lane's ``Params``
         (scalar leaves).
+      group: the ``axis_name`` of the ``jax.vmap`` that steps the lanes together
+        (``jaxcr.engine``'s ``GROUP_AXIS``), or ``None`` (the default: no named axis is
+        bound). With it, the step may skip work that no running lane of the batch needs
+        (``observed_step``), with the same results.
 
     Returns:
       ``(PlanState, Observation)``: the state after the period, and what the period
       observed at ``state.q`` (scalars, ``(n_links,)`` ``links``, ``fields.Forces``).
     """
 
-    def __call__(self, state: PlanState, target: World,
-                 params: Params) -> tuple[PlanState, Observation]: ...
+    def __call__(self, state: PlanState, target: World, params: Params,
+                 group: str | None = None) -> tuple[PlanState, Observation]: ...
 
 
 class LaneOutcome(Protocol):
@@ -881,7 +905,8 @@ class Lane(NamedTuple):
 
     Attributes:
       init: ``(q0, target) -> PlanState`` (``LaneInit``).
-      step: ``(state, target, params) -> (PlanState, Observation)`` (``LaneStep``).
+      step: ``(state, target, params, group=None) -> (PlanState, Observation)``
+        (``LaneStep``).
       outcome: ``(state, target) -> Outcome`` (``LaneOutcome``).
       record: ``(state, observation) -> Trajectory`` record (``LaneRecord``).
     """
@@ -925,7 +950,7 @@ def make(robot: Robot, options: Options) -> Planner:
         options=options,
         lane=Lane(
             init=lambda q, t: init_state(robot, q, t),
-            step=lambda s, t, p: observed_step(robot, s, t, p, options),
+            step=lambda s, t, p, group=None: observed_step(robot, s, t, p, options, group),
             outcome=lambda s, t: outcome(robot, s, t, options),
             record=lambda s, o: record(robot, s, o),
         ),

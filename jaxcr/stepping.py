@@ -15,7 +15,8 @@ down so that ``max |delta q| <= max_joint_step``. The other two forms are ours
 Obstacles besides the target (``obstacles.Obstacles``, ours) are certified and slid along
 the same way when a scene has them (``backtrack``'s and ``slide``'s ``obstacles``).
 
-One lane, pure ``jax.numpy``; all candidate steps are evaluated at once (no loop).
+One lane, pure ``jax.numpy``; the candidate steps are evaluated at once (no loop), the
+escape steps only where some lane of the batch needs them (``backtrack``'s ``anyone``).
 """
 
 from __future__ import annotations
@@ -89,11 +90,13 @@ def cable_limit(robot: Robot, q: jnp.ndarray, delta: jnp.ndarray, reach) -> jnp.
 def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: jnp.ndarray,
               links: jnp.ndarray, target: tg.Target, n: int,
               limit: Callable[[jnp.ndarray], jnp.ndarray],
-              escape: jnp.ndarray | None = None, spread=0.0,
+              escape: jnp.ndarray | Callable[[], jnp.ndarray] | None = None, spread=0.0,
               obstacles: ob.Obstacles | None = None,
-              obstacle_links: jnp.ndarray | None = None) -> Move:
+              obstacle_links: jnp.ndarray | None = None,
+              anyone: Callable[[jnp.ndarray], jnp.ndarray] | None = None) -> Move:
     """The first acceptable of ``limit(q + delta / 2^i)``, i = 0..n, then (with ``escape``,
-    ``(2S,)``) ``limit(q + escape / 2^j)``, j = 0..3.
+    ``(2S,)``, or a function of no arguments that returns it, called only where the
+    escape steps are measured) ``limit(q + escape / 2^j)``, j = 0..3.
 
     ``kin``: the kinematics at ``q``; ``links``: ``(n_links,)`` the link clearances at
     ``q`` (``contact.link_clearances``). ``target``: the target at the *end* of the
@@ -119,43 +122,79 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
     against them: its swept bound from the obstacles (the arm's motion bound alone, no
     ``spread``: they do not move; the chain over the halvings whenever the limits cut
     no candidate) >= 0, or, from a ``q`` that already overlaps one, no deeper.
+
+    ``anyone`` (``need -> bool``, ``()`` each; ``planner.physics``'s): whether any lane
+    stepped together with this one needs the escape candidates, ``need`` being that
+    this lane found no acceptable halving. Where it is false the escape candidates are
+    not measured (``lax.cond``; the lane takes its halving, or stalls only where it
+    does not run), the same result for every lane that needs none. ``None``: they are
+    always measured.
     """
+    now = jnp.min(links)
+    o_now = None if obstacles is None else jnp.min(obstacle_links)
+
+    def measure(cand):
+        """``(C, 2S)`` candidates -> ``(C, L)`` link clearances and ``(C,)`` direct swept
+        bounds, and the same from the obstacles (``None`` without)."""
+        c_kin = kinematics.forward(robot, cand)
+        c_links = contact.link_clearances(robot, c_kin, target)  # (C, L)
+        arm = contact.motion_bound(robot, kin, cand - q[None, :])
+        swept = contact.swept_clearance(links[None, :], c_links, arm + spread)
+        if obstacles is None:
+            return c_links, swept, None, None
+        o_links = ob.obstacle_link_clearances(robot, c_kin, obstacles)  # (C, L)
+        return c_links, swept, o_links, contact.swept_clearance(obstacle_links[None, :],
+                                                                o_links, arm)
+
+    def acceptable(c_links, swept, o_links, o_swept):
+        ok = (swept >= 0) | ((now < 0) & (jnp.min(c_links, -1) >= now))
+        if obstacles is not None:  # the same test against the static obstacles (ours)
+            ok = ok & ((o_swept >= 0) | ((o_now < 0) & (jnp.min(o_links, -1) >= o_now)))
+        return ok
+
+    def chained(half, swept, first_links, along):
+        """The better of the direct and the chain certificate of the halvings (``half``:
+        their ``(n + 1, L)`` clearances, ``first_links``: ``q``'s)."""
+        inner = contact.swept_clearance(half[1:], half[:-1], scale[1:, None] * full[None, :])
+        first = contact.swept_clearance(first_links, half[n], scale[n] * full)
+        chain = jax.lax.cummin(jnp.concatenate([inner, first[None]]), reverse=True)
+        return jnp.where(along, jnp.maximum(swept, chain), swept)
+
     scale = 0.5 ** jnp.arange(n + 1, dtype=q.dtype)
     steps = scale[:, None] * delta[None, :]
-    if escape is not None:
-        esc = (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None] * escape[None, :]
-        steps = jnp.concatenate([steps, esc], 0)
-    cand = limit(q[None, :] + steps)  # (C, 2S)
-    c_kin = kinematics.forward(robot, cand)
-    c_links = contact.link_clearances(robot, c_kin, target)  # (C, L)
-    swept = contact.swept_clearance(links[None, :], c_links,
-                                    contact.motion_bound(robot, kin, cand - q[None, :]) + spread)
+    cand = limit(q[None, :] + steps)  # (n + 1, 2S)
+    c_links, swept, o_links, o_swept = measure(cand)
     # the chain over the halvings: interval i between candidates i + 1 and i (length
     # 2^-(i+1) of the full step), and the first interval from q to candidate n
     full = contact.motion_bound(robot, kin, delta)  # (L,)
-    half = c_links[: n + 1]
-    inner = contact.swept_clearance(half[1:], half[:-1], scale[1:, None] * full[None, :])
-    first = contact.swept_clearance(links, half[n], scale[n] * full)
-    chain = jax.lax.cummin(jnp.concatenate([inner, first[None]]), reverse=True)
-    on_path = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1) & (spread == 0)
-    best = jnp.where(on_path, jnp.maximum(swept[: n + 1], chain), swept[: n + 1])
-    swept = jnp.concatenate([best, swept[n + 1:]])
-    now = jnp.min(links)
-    ok = (swept >= 0) | ((now < 0) & (jnp.min(c_links, -1) >= now))
-    o_swept = None
-    if obstacles is not None:  # the same test against the static obstacles (ours)
-        o_links = ob.obstacle_link_clearances(robot, c_kin, obstacles)  # (C, L)
-        arm = contact.motion_bound(robot, kin, cand - q[None, :])  # (the same as above)
-        o_swept = contact.swept_clearance(obstacle_links[None, :], o_links, arm)
-        o_half = o_links[: n + 1]
-        o_inner = contact.swept_clearance(o_half[1:], o_half[:-1], scale[1:, None] * full[None, :])
-        o_first = contact.swept_clearance(obstacle_links, o_half[n], scale[n] * full)
-        o_chain = jax.lax.cummin(jnp.concatenate([o_inner, o_first[None]]), reverse=True)
-        along = jnp.all(cand[: n + 1] == q[None, :] + steps[: n + 1], axis=-1)
-        o_best = jnp.where(along, jnp.maximum(o_swept[: n + 1], o_chain), o_swept[: n + 1])
-        o_swept = jnp.concatenate([o_best, o_swept[n + 1:]])
-        o_now = jnp.min(obstacle_links)
-        ok = ok & ((o_swept >= 0) | ((o_now < 0) & (jnp.min(o_links, -1) >= o_now)))
+    along = jnp.all(cand == q[None, :] + steps, axis=-1)
+    swept = chained(c_links, swept, links, along & (spread == 0))
+    if obstacles is not None:
+        o_swept = chained(o_links, o_swept, obstacle_links, along)
+    ok = acceptable(c_links, swept, o_links, o_swept)
+    if escape is not None:
+        def escapes():
+            step = escape() if callable(escape) else escape
+            esc = limit(q[None, :] + (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None]
+                        * step[None, :])
+            e = measure(esc)
+            return esc, acceptable(*e), e[1], e[3]
+
+        def skipped():  # never taken: no running lane of the group needs them
+            no = jnp.full((4,), jnp.inf, q.dtype)
+            return (jnp.broadcast_to(q, (4,) + q.shape), jnp.zeros((4,), bool), no,
+                    None if obstacles is None else no)
+
+        if anyone is None:
+            esc, e_ok, e_swept, e_o_swept = escapes()
+        else:
+            esc, e_ok, e_swept, e_o_swept = jax.lax.cond(anyone(~jnp.any(ok)), escapes,
+                                                         skipped)
+        cand = jnp.concatenate([cand, esc], 0)
+        ok = jnp.concatenate([ok, e_ok])
+        swept = jnp.concatenate([swept, e_swept])
+        if obstacles is not None:
+            o_swept = jnp.concatenate([o_swept, e_o_swept])
     i = jnp.argmax(ok)
     stalled = ~jnp.any(ok)
     return Move(jnp.where(stalled, q, cand[i]),

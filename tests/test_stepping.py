@@ -203,6 +203,46 @@ def test_from_inside_the_target_only_outward_steps_are_taken():
     np.testing.assert_array_equal(into.q, Q)
 
 
+def test_escape_candidates_are_skipped_only_when_no_lane_needs_them():
+    """``backtrack``'s ``anyone``: with a group sum over the ``vmap`` axis every lane's
+    move is the one measured without it, bit for bit, whether some lane of the batch
+    needs the escape candidates (lane 0: its only candidate collides, the escape step
+    is clear) or none does; a gate that says no lane needs them leaves lane 0 stalled,
+    so the gate decides what is measured."""
+    into, clear = target_at(0.01), target_at(0.3)
+    delta = direction(-OUTWARD, 0.04)
+    escape = direction(OUTWARD, 0.02)
+    assert clearance(Q + delta, into) < 0
+
+    def move(q, d, target, anyone=None, lazy=False):
+        kin = kinematics.forward(ROBOT, q)
+        links = contact.link_clearances(ROBOT, kin, target)
+        return stepping.backtrack(ROBOT, q, kin, d, links, target, 0, clip,
+                                  (lambda: escape) if lazy else escape, anyone=anyone)
+
+    def grouped(need):
+        return jax.lax.psum(need.astype(jnp.int32), "g") > 0
+
+    plain = jax.jit(jax.vmap(move))
+    gated = jax.jit(jax.vmap(functools.partial(move, anyone=grouped, lazy=True),
+                             axis_name="g"))  # the escape step as a function, called if needed
+    never = jax.jit(jax.vmap(functools.partial(move, anyone=lambda need: need & False)))
+    stack = lambda *xs: jax.tree.map(lambda *a: jnp.stack(a), *xs)  # noqa: E731
+    mixed = (stack(Q, Q), stack(delta, -delta), stack(into, clear))
+    ref = plain(*mixed)
+    assert int(ref.halvings[0]) == 1 and not bool(ref.stalled[0])  # lane 0 escapes
+    assert int(ref.halvings[1]) == 0  # lane 1 takes its step
+    outward = (stack(Q, Q), stack(-delta, -delta), stack(clear, into))  # no lane needs them
+    for batch in (mixed, outward):
+        want, got = plain(*batch), gated(*batch)
+        for name, a, b in zip(stepping.Move._fields, got, want):
+            if a is not None:
+                np.testing.assert_array_equal(a, b, err_msg=name)
+    skipped = never(*mixed)
+    assert bool(skipped.stalled[0]) and int(skipped.halvings[0]) == 5
+    np.testing.assert_array_equal(skipped.q[1], ref.q[1])
+
+
 # ---------------------------------------------------------------------------------- slide
 
 
