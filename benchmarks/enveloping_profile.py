@@ -1,11 +1,13 @@
 """Where one enveloping period goes: each piece of ``planner.physics`` timed alone.
 
-The Table 3 scenario (box targets of seed 0, the spatial C0, K_atto = 2), ``--lanes``
-lanes advanced ``--warm`` periods into their plans, then the whole period
-(``Lane.step``) and each piece of it, ``jit(vmap(piece))`` on one device, compiled
-without FMA as the CLI compiles it. Prints the wall time per lane (best of
-``--repeat``); the pieces overlap (each recomputes the forward kinematics it needs), so
-they size the work rather than add up to the period.
+The Table 3 scenario (box targets of seed 0 clear of the arm at the spatial C0, K_atto =
+2: ``table3_lanes.py``), ``--lanes`` lanes advanced ``--warm`` periods into their plans,
+then the whole period (``Lane.step``; then in groups of 32 lanes one after the other, as
+the engine steps them, each ``vmap`` first unnamed and then named ``engine.GROUP_AXIS``,
+where a group skips the escape steps that none of its lanes needs) and each piece of it,
+``jit(vmap(piece))`` on one device, compiled without FMA as the CLI compiles it. Prints
+the wall time per lane (best of ``--repeat``); the pieces overlap (each recomputes the
+forward kinematics it needs), so they size the work rather than add up to the period.
 
     python benchmarks/enveloping_profile.py [--lanes 256] [--preset enveloping]
 """
@@ -34,7 +36,29 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import table3_lanes  # noqa: E402  (benchmarks/table3_lanes.py)
-from jaxcr import caging, contact, fields, kinematics, metrics, stepping  # noqa: E402
+from jaxcr import caging, contact, engine, fields, kinematics, metrics, stepping  # noqa: E402
+
+#: lanes per group in the grouped period (the engine's ``Settings.group`` of Table 3)
+GROUP = 32
+
+
+def grouped(step, named: bool = True):
+    """``step`` as the engine runs it in groups of ``GROUP`` lanes: one group after the
+    other (``lax.map``; the engine's ``fori_loop``), each a ``vmap`` named
+    ``engine.GROUP_AXIS`` (``named``), so ``Lane.step`` may skip work no lane of the
+    group needs; without the name every lane does all of it."""
+    if named:
+        inner = jax.vmap(lambda s, t, p: step(s, t, p, group=engine.GROUP_AXIS)[0],
+                         axis_name=engine.GROUP_AXIS)
+    else:
+        inner = jax.vmap(lambda s, t, p: step(s, t, p)[0])
+
+    def run(s, t, p):
+        split = lambda a: a.reshape((-1, GROUP) + a.shape[1:])  # noqa: E731
+        out = jax.lax.map(lambda a: inner(*a), jax.tree.map(split, (s, t, p)))
+        return jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), out)
+
+    return run
 
 
 def main() -> None:
@@ -59,9 +83,18 @@ def main() -> None:
     pieces = {
         "the whole period (Lane.step)": (jax.vmap(lambda s, t, p: pl.lane.step(s, t, p)[0]),
                                          (state, targets, params)),
+        **({f"the period in groups of {GROUP}, unnamed": (grouped(pl.lane.step, False),
+                                                        (state, targets, params)),
+            f"the period in groups of {GROUP}, named": (grouped(pl.lane.step),
+                                                      (state, targets, params))}
+           if b % GROUP == 0 else {}),
         "stepping.backtrack (all candidates)": (jax.vmap(backtrack), (q, tgt)),
         "caging.joint_increment": (jax.vmap(lambda x, t, p: caging.joint_increment(
             robot, x, t, p, options, 0)), (q, tgt, params)),
+        "  caging.residuals (no derivative)": (jax.vmap(lambda x, t, p: caging.residuals(
+            robot, x, t, p, options)), (q, tgt, params)),
+        "  jacfwd of caging.residuals": (jax.vmap(jax.jacfwd(lambda x, t, p: caging.residuals(
+            robot, x, t, p, options))), (q, tgt, params)),
         "  jacfwd of the 120 key points": (jax.vmap(jax.jacfwd(lambda x: kin(x).key_points)),
                                            (q,)),
         "stepping.slide": (jax.vmap(lambda x, t, p: stepping.slide(robot, x, kin(x), x, t, p)),

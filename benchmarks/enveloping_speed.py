@@ -1,9 +1,10 @@
 """The planner that does the job against the paper's, per plan-step, side by side in one run.
 
 Runs, in one process, the Table 3 workload (two variants x ROUNDS rounds of seed 0, the
-spatial C0, K_atto = 2 and 0) through ``engine.run`` on all devices as the CLI runs it
-(parts of ``--part`` rounds, compiled without FMA), once with the ``paper_best`` preset and
-once with ``enveloping`` (ours), each compiled first, then ``--repeat`` interleaved
+spatial C0, K_atto = 2 and 0, the targets drawn as each preset's Table 3 config draws
+them) through ``engine.run`` on all devices as the CLI runs it (parts of ``--part``
+rounds, compiled without FMA), once with the ``paper_best`` preset and once with
+``enveloping`` (ours), each compiled first, then ``--repeat`` interleaved
 repeats. Prints per preset the median wall time and its range, the useful plan-steps
 (every plan's steps plus its final observation), plan-steps per second, the backtracking
 halvings per plan-step, and the enveloping step's cost in paper steps (issue goal:
@@ -61,9 +62,10 @@ from jaxcr.robot import Robot  # noqa: E402
 
 def workload(name: str, dtype, robot: Robot, r_tar: float = 0.12, extra: dict | None = None):
     """``(planner, parts)``: preset ``name``'s planner (``extra``: ``Options`` fields set on
-    top) and the Table 3 lanes in CLI parts (each ``(q0, targets, params)``; targets
-    resampled as the preset's config does not matter here: the same box draws for both
-    presets)."""
+    top) and the Table 3 lanes in CLI parts (each ``(q0, targets, params)``), drawn as the
+    preset's Table 3 config draws them: ``enveloping`` (``configs/table3_enveloping.yaml``)
+    only targets clear of the arm at C0 (``invalid_starts: resample``), ``paper_best``
+    (``configs/table3.yaml``) every draw, as the paper's Monte Carlo."""
     p = presets.preset(name)
     options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **{**p["options"], **(extra or {})})
     base = Params(**p["params"])
@@ -71,10 +73,12 @@ def workload(name: str, dtype, robot: Robot, r_tar: float = 0.12, extra: dict | 
     parts = []
     for s in range(0, ARGS.rounds, ARGS.part):
         rounds = np.arange(s, min(s + ARGS.part, ARGS.rounds))
-        ts = scenarios.box_targets(0, rounds, r_tar=r_tar, dtype=dtype)
         n = len(rounds)
-        parts.append((np.tile(np.asarray(scenarios.C0_SPATIAL, dtype), (2 * n, 1)),
-                      engine.tile(ts.targets, 2), Params.stack(variants, n, dtype)))
+        c0 = np.tile(np.asarray(scenarios.C0_SPATIAL, dtype), (n, 1))
+        valid = dict(robot=robot, starts=c0) if name == "enveloping" else {}
+        ts = scenarios.box_targets(0, rounds, r_tar=r_tar, dtype=dtype, **valid)
+        parts.append((np.tile(c0, (2, 1)), engine.tile(ts.targets, 2),
+                      Params.stack(variants, n, dtype)))
     return planner.make(robot, options), parts
 
 

@@ -1,6 +1,7 @@
 """The Table 3 lanes the one-period benchmarks share (import it after ``runtime.configure``).
 
-``lanes(preset, b)``: box targets of seed 0 (r_tar = 0.12 m), the spatial C0, K_atto = 2,
+``lanes(preset, b)``: box targets of seed 0 (r_tar = 0.12 m) clear of the arm at the
+spatial C0 (``invalid_starts: resample``, as the Table 3 configs draw them), K_atto = 2,
 the preset's options and parameters, its planner and every lane's initial state.
 """
 
@@ -31,7 +32,9 @@ def lanes(preset: str, b: int, r_tar: float = 0.12) -> Lanes:
     p = presets.preset(preset)
     options = Options(n_grasp=grasping.n_grasp(robot, r_tar), **p["options"])
     params = Params.stack([Params(**p["params"]).replace(k_atto=2.0)], b, np.float64)
-    targets = scenarios.box_targets(0, np.arange(b), r_tar=r_tar, dtype=np.float64).targets
+    c0 = np.tile(np.asarray(scenarios.C0_SPATIAL), (b, 1))
+    targets = scenarios.box_targets(0, np.arange(b), r_tar=r_tar, dtype=np.float64,
+                                    robot=robot, starts=c0).targets
     pl = planner.make(robot, options)
-    state = jax.vmap(pl.lane.init)(jnp.tile(jnp.asarray(scenarios.C0_SPATIAL), (b, 1)), targets)
+    state = jax.vmap(pl.lane.init)(jnp.asarray(c0), targets)
     return Lanes(robot, options, params, targets, pl, state)

@@ -128,3 +128,10 @@ def test_moving_table_counts_held_never_and_broke(tmp_path):
         line = next(x for x in text.splitlines() if x.startswith(f"| {name} |"))
         assert f"| {d['held'].mean():.1%} [" in line and f"| {never:.1%} |" in line
     assert mt.main([str(tmp_path / "missing")]) == 2
+
+
+def test_backtrack_candidates_tallies_running_lanes_only():
+    bc = load("backtrack_candidates")
+    taken = [0, 2, 9, 9, 5]
+    running = [True, True, True, False, True]
+    assert bc.tally(taken, running, 4).tolist() == [1, 0, 1, 0, 0, 1, 0, 0, 0, 1]
