@@ -16,9 +16,10 @@ device runs its own loop on its own slots (``jax.shard_map``; no communication).
 Only the one-lane functions of ``Planner.lane`` are vectorised here (``jax.vmap``), so
 any ``physics`` runs unchanged. The ``vmap`` over the lanes stepped together is named
 ``GROUP_AXIS`` and ``Lane.step`` gets the name (``group``), so a step may skip work that
-no running lane of the batch needs (the escape steps of ``stepping.backtrack``). A plan's result does not depend on the slot count, the
-refill cadence, the device count or the other plans (bitwise, with the CLI's no-FMA
-flag: every plan's arithmetic is the same whatever batch it runs in).
+no running lane of the batch needs (the escape steps of ``stepping.backtrack``). A
+plan's result does not depend on the slot count, the refill cadence, the device count
+or the other plans (bitwise, with the CLI's no-FMA flag: every plan's arithmetic is the
+same whatever batch it runs in).
 
 What compiles is said as it happens: ``on_compile`` (per program: the CLI's lines) and
 ``compile_notice`` (one line when a call really compiles: ``jaxcr.plan``). ``prepare``
