@@ -246,6 +246,15 @@ def _wait_for_a_part(proc: subprocess.Popen, out: Path, seconds: float = 400) ->
     raise AssertionError(f"no part finished (rc {proc.poll()}): {proc.stderr.read()[-2000:]}")
 
 
+#: ``python -m jaxcr.main`` with Ctrl-C raising ``KeyboardInterrupt`` as at a terminal. A
+#: process started in the background of a non-interactive shell (``cmd &`` in a script, as
+#: CI runners may start pytest) inherits SIGINT *ignored*, and Python then installs no
+#: handler, so the Ctrl-C a test sends would do nothing.
+AS_AT_A_TERMINAL = ("import runpy, signal;"
+                    " signal.signal(signal.SIGINT, signal.default_int_handler);"
+                    " runpy.run_module('jaxcr.main', run_name='__main__', alter_sys=True)")
+
+
 @pytest.mark.slow
 def test_resume_from_the_folder_alone_equals_an_uninterrupted_run(env, tmp_path):
     """Interrupted after its first part (Ctrl-C), a run is continued by ``--resume --out
@@ -255,7 +264,7 @@ def test_resume_from_the_folder_alone_equals_an_uninterrupted_run(env, tmp_path)
                              "--out", tmp_path / "full"], cwd=tmp_path, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     cut_out = tmp_path / "cut"
-    cut = subprocess.Popen([sys.executable, "-m", "jaxcr.main", "run", "smoke", *SMALL,
+    cut = subprocess.Popen([sys.executable, "-c", AS_AT_A_TERMINAL, "run", "smoke", *SMALL,
                             "--out", cut_out], cwd=tmp_path, text=True,
                            env={**env, "JAXCR_TEST_CHUNK_DELAY": "60"},
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
