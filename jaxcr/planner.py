@@ -400,10 +400,8 @@ def physics(
                                          _reaction_view(robot, world, pose, q, seen, params)
                                          if free and options.reaction == "aware" else None,
                                          obstacles)
-    slid = None  # dQ before the slide: its escape step is computed where it is measured
-    if options.step_control == "slide":
-        slid = dq
-        dq, _ = stepping.slide(robot, q, kin, slid, seen, params, obstacles)
+    if options.step_control == "slide":  # its escape step: where backtrack measures it
+        dq = stepping.slide_step(robot, q, kin, dq, seen, params, obstacles)
     delta = stepping.cap(params.dt * dq, params.max_joint_step)
     if options.hold_steps > 0:
         if free:  # the body's velocity at the key points, in the mount frame
@@ -418,11 +416,11 @@ def physics(
     reach = params.max_cable_speed * world.period
     delta = stepping.cable_limit(robot, q, delta, reach)
     escape = None
-    if slid is not None:
+    if options.step_control == "slide":
         def escape():
-            """``(2S,)`` the escape step (``stepping.slide``), held and cable-limited as
-            ``delta``; ``stepping.backtrack`` calls it only where it measures it."""
-            e = stepping.slide(robot, q, kin, slid, seen, params, obstacles)[1]
+            """``(2S,)`` the escape step (``stepping.escape_step``), held and cable-limited
+            as ``delta``; ``stepping.backtrack`` calls it only where it measures it."""
+            e = stepping.escape_step(robot, q, kin, seen, params, obstacles)
             if options.hold_steps > 0:
                 e = jnp.where(tracking, ride, e)
             return stepping.cable_limit(robot, q, e, reach)

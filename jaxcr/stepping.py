@@ -160,10 +160,21 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
         chain = jax.lax.cummin(jnp.concatenate([inner, first[None]]), reverse=True)
         return jnp.where(along, jnp.maximum(swept, chain), swept)
 
+    def escape_candidates():
+        """``(4, 2S)`` the escape steps ``limit(q + escape / 2^j)``."""
+        step = escape() if callable(escape) else escape
+        return limit(q[None, :] + (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None] * step[None, :])
+
     scale = 0.5 ** jnp.arange(n + 1, dtype=q.dtype)
     steps = scale[:, None] * delta[None, :]
     cand = limit(q[None, :] + steps)  # (n + 1, 2S)
-    c_links, swept, o_links, o_swept = measure(cand)
+    # without a group every lane measures the escape steps: then all n + 5 candidates in
+    # one measurement (one traced copy of it, a smaller program); rows are independent
+    joint = escape is not None and anyone is None
+    esc = escape_candidates() if joint else None
+    measured = measure(cand if esc is None else jnp.concatenate([cand, esc], 0))
+    rows = lambda x, sl: None if x is None else x[sl]  # noqa: E731
+    c_links, swept, o_links, o_swept = (rows(x, slice(0, n + 1)) for x in measured)
     # the chain over the halvings: interval i between candidates i + 1 and i (length
     # 2^-(i+1) of the full step), and the first interval from q to candidate n
     full = contact.motion_bound(robot, kin, delta)  # (L,)
@@ -173,21 +184,20 @@ def backtrack(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, delta: j
         o_swept = chained(o_links, o_swept, obstacle_links, along)
     ok = acceptable(c_links, swept, o_links, o_swept)
     if escape is not None:
-        def escapes():
-            step = escape() if callable(escape) else escape
-            esc = limit(q[None, :] + (0.5 ** jnp.arange(4, dtype=q.dtype))[:, None]
-                        * step[None, :])
-            e = measure(esc)
-            return esc, acceptable(*e), e[1], e[3]
-
-        def skipped():  # never taken: no running lane of the group needs them
-            no = jnp.full((4,), jnp.inf, q.dtype)
-            return (jnp.broadcast_to(q, (4,) + q.shape), jnp.zeros((4,), bool), no,
-                    None if obstacles is None else no)
-
-        if anyone is None:
-            esc, e_ok, e_swept, e_o_swept = escapes()
+        if joint:
+            e = tuple(rows(x, slice(n + 1, None)) for x in measured)
+            e_ok, e_swept, e_o_swept = acceptable(*e), e[1], e[3]
         else:
+            def escapes():
+                esc = escape_candidates()
+                e = measure(esc)
+                return esc, acceptable(*e), e[1], e[3]
+
+            def skipped():  # never taken: no running lane of the group needs them
+                no = jnp.full((4,), jnp.inf, q.dtype)
+                return (jnp.broadcast_to(q, (4,) + q.shape), jnp.zeros((4,), bool), no,
+                        None if obstacles is None else no)
+
             esc, e_ok, e_swept, e_o_swept = jax.lax.cond(anyone(~jnp.any(ok)), escapes,
                                                          skipped)
         cand = jnp.concatenate([cand, esc], 0)
@@ -229,7 +239,7 @@ def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndar
           target: tg.Target, params: Params,
           obstacles: ob.Obstacles | None = None) -> tuple[jnp.ndarray, jnp.ndarray]:
     """``dq`` without the part that drives near key points into the target, and the
-    escape direction; each ``(2S,)``.
+    escape direction; each ``(2S,)`` (``slide_step`` and ``escape_step``).
 
     ``G = sum_i w_i grad_q d_i`` over the key points, ``w_i = relu(m - d_i) / m``
     (m = ``slide_margin``, d_i the key point's clearance from the solid target,
@@ -242,19 +252,44 @@ def slide(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndar
     same weights (``obstacles.point_obstacles``), and the deepest key point is the deepest
     from the target or an obstacle.
     """
+    return (slide_step(robot, q, kin, dq, target, params, obstacles),
+            escape_step(robot, q, kin, target, params, obstacles))
+
+
+def _near(robot: Robot, kin: kinematics.Kinematics, target: tg.Target,
+          obstacles: ob.Obstacles | None):
+    """The key points' ``(K,)`` clearances and ``(K, 3)`` normals from the target, and
+    from the obstacles (``None``, ``None`` without)."""
     d, n = contact.point_clearance(robot, target, kin.key_points)
+    if obstacles is None:
+        return d, n, None, None
+    return (d, n) + tuple(ob.point_obstacles(robot, obstacles, kin.key_points))
+
+
+def slide_step(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics, dq: jnp.ndarray,
+               target: tg.Target, params: Params,
+               obstacles: ob.Obstacles | None = None) -> jnp.ndarray:
+    """``slide``'s first output: ``(2S,)`` ``dq`` with its component along ``-G`` removed."""
+    d, n, d_o, n_o = _near(robot, kin, target, obstacles)
     w = jax.nn.relu(params.slide_margin - d) / params.slide_margin
     push = w[:, None] * n
     if obstacles is not None:
-        d_o, n_o = ob.point_obstacles(robot, obstacles, kin.key_points)
         push = push + (jax.nn.relu(params.slide_margin - d_o) / params.slide_margin)[:, None] * n_o
-        nearer = d_o < d
-        d, n = jnp.where(nearer, d_o, d), jnp.where(nearer[:, None], n_o, n)
     g = kinematics.key_point_jacobian_transpose(robot, q, push, kin)
     gg = jnp.sum(g * g)
     into = jnp.sum(dq * g)
-    out = jnp.where((into < 0) & (gg > 1e-20), dq - into / jnp.maximum(gg, 1e-20) * g, dq)
+    return jnp.where((into < 0) & (gg > 1e-20), dq - into / jnp.maximum(gg, 1e-20) * g, dq)
+
+
+def escape_step(robot: Robot, q: jnp.ndarray, kin: kinematics.Kinematics,
+                target: tg.Target, params: Params,
+                obstacles: ob.Obstacles | None = None) -> jnp.ndarray:
+    """``slide``'s second output: ``(2S,)`` the escape direction, ``grad_q`` of the
+    deepest key point's distance scaled to ``max |.| = max_joint_step``."""
+    d, n, d_o, n_o = _near(robot, kin, target, obstacles)
+    if obstacles is not None:
+        nearer = d_o < d
+        d, n = jnp.where(nearer, d_o, d), jnp.where(nearer[:, None], n_o, n)
     deepest = (jnp.arange(d.shape[0]) == jnp.argmin(d)).astype(d.dtype)
     g_min = kinematics.key_point_jacobian_transpose(robot, q, deepest[:, None] * n, kin)
-    escape = g_min * params.max_joint_step / jnp.maximum(jnp.max(jnp.abs(g_min)), 1e-30)
-    return out, escape
+    return g_min * params.max_joint_step / jnp.maximum(jnp.max(jnp.abs(g_min)), 1e-30)
