@@ -3,7 +3,9 @@
 XLA on CPU compiles a reduction over a size-3 axis (``jnp.sum(a * b, -1)``, ``a @ b``
 on 3x3 stacks) into slow loop nests; spelled out per component the same arithmetic
 fuses into one vectorised loop (about 10x faster in the planner's step). Every
-function broadcasts over leading axes.
+function broadcasts over leading axes. (``matmul`` as columns broadcast against rows,
+``a[..., :, k:k+1] * b[..., k:k+1, :]`` summed over k, traces 17 operations instead of 67
+but ran the ``enveloping`` step 2.3x slower: docs/SPEED.md, "Sixth session".)
 """
 
 from __future__ import annotations
