@@ -8,9 +8,12 @@ jaxpr (every sub-jaxpr counted), the StableHLO operations it lowers to, the inst
 of the optimised HLO, the seconds to trace (``jax.make_jaxpr``), to trace and lower
 (``jit(...).lower``) and to compile, and with
 ``--top N`` the N source lines of jaxcr that put the most equations into the jaxpr (the
-first jaxcr frame of each equation's traceback).
+first jaxcr frame of each equation's traceback); with ``--profile N`` the N jaxcr
+functions that take the most of the tracing time (``cProfile`` over one more trace, its
+overhead included: read the shares, not the seconds).
 
     python benchmarks/program_size.py [--preset enveloping] [--lanes 32] [--top 12]
+                                      [--profile 12]
     PYTHONPATH=<other checkout> python <other checkout>/benchmarks/program_size.py  # before
 
 The same step as traced by another checkout is the before/after of a change that makes
@@ -21,6 +24,10 @@ from __future__ import annotations
 
 import argparse
 import collections
+import cProfile
+import functools
+import os
+import pstats
 import time
 
 from jaxcr import runtime
@@ -31,6 +38,8 @@ def _args():
     ap.add_argument("--preset", default="enveloping")
     ap.add_argument("--lanes", type=int, default=32, help="lanes of the vmap (engine.group)")
     ap.add_argument("--top", type=int, default=0, help="print the N largest source lines")
+    ap.add_argument("--profile", type=int, default=0,
+                    help="print the N jaxcr functions that take the most tracing time")
     return ap.parse_args()
 
 
@@ -40,6 +49,19 @@ RT = runtime.configure("float64", cpu_fma=False, compilation_cache=False, cpu_de
 import jax  # noqa: E402
 
 import table3_lanes  # noqa: E402  (benchmarks/table3_lanes.py)
+
+import jaxcr  # noqa: E402
+
+#: the package's own folder (a clone named ``jaxcr`` holds ``.venv`` and ``benchmarks``
+#: under ``/jaxcr/`` too, so the path itself, not the name, says a frame is jaxcr's)
+PACKAGE = os.path.dirname(os.path.abspath(jaxcr.__file__)) + os.sep
+
+
+@functools.lru_cache(maxsize=None)
+def _ours(file_name: str) -> str | None:
+    """``jaxcr/<module path>`` for a file of the package, else ``None``."""
+    path = os.path.abspath(file_name)
+    return "jaxcr/" + path[len(PACKAGE):] if path.startswith(PACKAGE) else None
 
 
 def _subjaxprs(eqn):
@@ -60,11 +82,10 @@ def _count(jaxpr, lines: collections.Counter) -> None:
                 _count(s, lines)
             continue
         tb = e.source_info.traceback
-        frames = [f for f in (tb.frames if tb else []) if "/jaxcr/" in f.file_name]
+        frames = [f for f in (tb.frames if tb else []) if _ours(f.file_name)]
         if frames:
             f = frames[0]
-            lines[f"jaxcr/{f.file_name.split('/jaxcr/')[-1]}:{f.line_num} "
-                  f"{f.function_name.split('.')[0]}"] += 1
+            lines[f"{_ours(f.file_name)}:{f.line_num} {f.function_name.split('.')[0]}"] += 1
         else:
             lines["(outside jaxcr)"] += 1
 
@@ -94,6 +115,26 @@ def main() -> None:
     print(f"compile               : {t4 - t3:8.1f} s")
     for line, n in lines.most_common(ARGS.top):
         print(f"{n:8,d}  {line}")
+    if ARGS.profile:
+        _profile(period, state, targets, params)
+
+
+def _profile(period, *args) -> None:
+    """The jaxcr functions by cumulative time in one more ``make_jaxpr`` (its own cache
+    cleared first, so it traces in full), under ``cProfile``."""
+    jax.clear_caches()
+    prof = cProfile.Profile()
+    prof.enable()
+    jax.make_jaxpr(period)(*args)
+    prof.disable()
+    stats = pstats.Stats(prof).stats
+    whole = max(ct for (_, _, _, ct, _) in stats.values())
+    rows = sorted(((ct, nc, f"{_ours(f)}:{line} {name}")
+                   for (f, line, name), (_, nc, _, ct, _) in stats.items() if _ours(f)),
+                  reverse=True)
+    print(f"tracing under cProfile: {whole:.1f} s; jaxcr functions by cumulative share")
+    for ct, nc, where in rows[:ARGS.profile]:
+        print(f"{100 * ct / whole:6.1f} %  {nc:6d} calls  {where}")
 
 
 if __name__ == "__main__":
