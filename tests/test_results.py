@@ -35,6 +35,17 @@ def test_schema_names_and_kinds():
     assert traj[:3] == ["variant", "round", "step"] and "q_4y" in traj
 
 
+def test_the_columns_page_is_up_to_date():
+    """docs/COLUMNS.md is ``results.columns_page()`` of the schema as it is, and names
+    every documented column."""
+    page = (Path(__file__).resolve().parents[1] / "docs" / "COLUMNS.md").read_text()
+    assert page == results.columns_page(), (
+        "docs/COLUMNS.md is out of date: python -c \"import jaxcr.results as r; "
+        "print(r.columns_page(), end='')\" > docs/COLUMNS.md")
+    for name in results.COLUMN_DOCS:
+        assert f"| `{name}` |" in page, name
+
+
 def test_metadata_round_trip(tmp_path):
     path = tmp_path / "t.parquet"
     meta = {"seed": 3, "params": {"max_joint_step": float("inf")}}

@@ -22,7 +22,7 @@ from jaxcr.results.reader import (Results, check_folder, config_from_metadata, l
                                   variants_from_metadata)
 from jaxcr.results.schema import (COLUMN_DOCS, KIND_BYTES, METADATA_KEY, RUN_LAYOUT, RUNS,
                                   SUMMARY_CSV, SUMMARY_MD, TRAJECTORIES, TRAJECTORY_LAYOUT,
-                                  Column, cable_columns, outcome_rows, q_columns,
+                                  Column, cable_columns, columns_page, outcome_rows, q_columns,
                                   read_metadata, row_bytes, run_columns, sort_runs,
                                   trajectory_columns, trajectory_rows, write_table)
 from jaxcr.results.summary import (hidden_collisions, markdown_cell, moves, paper_note,
@@ -30,7 +30,7 @@ from jaxcr.results.summary import (hidden_collisions, markdown_cell, moves, pape
 
 __all__ = ["COLUMN_DOCS", "KIND_BYTES", "METADATA_KEY", "RUNS", "RUN_LAYOUT", "SUMMARY_CSV",
            "SUMMARY_MD", "TRAJECTORIES", "TRAJECTORY_LAYOUT", "Column", "Results",
-           "ResultsError", "cable_columns", "check_folder", "config_from_metadata", "describe",
+           "ResultsError", "cable_columns", "check_folder", "columns_page", "config_from_metadata", "describe",
            "hidden_collisions", "load", "markdown_cell", "moves", "outcome_rows", "paper_note",
            "q_columns", "read_metadata", "row_bytes", "run_columns", "sort_runs", "summarize",
            "summary_markdown", "trajectory_columns", "trajectory_rows",

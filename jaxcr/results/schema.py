@@ -222,6 +222,58 @@ def trajectory_columns(n_segments: int) -> tuple[Column, ...]:
     return _columns(TRAJECTORY_LAYOUT, n_segments)
 
 
+#: The per-joint and per-cable column families and the one line each gets in the page.
+FOLDED = (("q_", "q_1x ... q_Sy"), ("cable_rate_", "cable_rate_1_1 ... cable_rate_S_3"),
+          ("cable_", "cable_1_1 ... cable_S_3"))
+
+
+def columns_page(n_segments: int = 4) -> str:
+    """docs/COLUMNS.md: every column of both tables (``run_columns``,
+    ``trajectory_columns``; the per-joint and per-cable columns of ``n_segments``
+    segments folded into one line each), as Markdown. Regenerate the page with
+    ``python -c "import jaxcr.results as r; print(r.columns_page(), end='')" >
+    docs/COLUMNS.md`` (a test keeps it equal to this)."""
+    def cell(text: str) -> str:
+        return " ".join(text.split()).replace("|", "\\|")
+
+    def table(columns: tuple[Column, ...]) -> list[str]:
+        rows, seen = ["| column | kind | what it holds |", "|---|---|---|"], set()
+        for c in columns:
+            name = c.name
+            for head, folded in FOLDED:
+                if name.startswith(head) and name not in COLUMN_DOCS:
+                    name = folded
+                    break
+            if name not in seen:
+                seen.add(name)
+                rows.append(f"| `{name}` | {c.kind} | {cell(c.doc)} |")
+        return rows
+
+    lines = [
+        "# The columns of a result folder's tables",
+        "",
+        "Generated from `jaxcr.results.schema` (`columns_page`), which writers and readers",
+        "of the files both use; `jaxcr.results.COLUMN_DOCS` holds the same text. A result",
+        "folder holds `runs.parquet` and, when configured, `trajectories.parquet` (below),",
+        "`summary.csv` and `summary.md` (the summary per variant), `manifest.json` (the",
+        "config's hash, the finished parts and the run's metadata, which `--resume --out DIR`",
+        "reads) and `parts/` (one Parquet file per part of rounds, joined into",
+        "`runs.parquet` at the end). Both tables carry the run's description as JSON under",
+        "the Parquet schema metadata key `jaxcr` (`jaxcr.results.read_metadata`). S is the",
+        "number of segments (4 for the paper's robot).",
+        "",
+        "## runs.parquet: one row per (variant, round)",
+        "",
+        *table(run_columns(n_segments)),
+        "",
+        "## trajectories.parquet: one row per recorded (variant, round, step)",
+        "",
+        *table(trajectory_columns(n_segments)),
+        "",
+    ]
+    return "\n".join(lines)
+
+
 _DTYPES = {"int": np.int64, "float": np.float64, "bool": bool}
 #: Bytes per value of each column kind in memory (``str``: a budget for short strings).
 KIND_BYTES = {"int": 8, "float": 8, "bool": 1, "str": 32}
