@@ -30,7 +30,8 @@ from jaxcr.results.summary import (hidden_collisions, markdown_cell, moves, pape
 
 __all__ = ["COLUMN_DOCS", "KIND_BYTES", "METADATA_KEY", "RUNS", "RUN_LAYOUT", "SUMMARY_CSV",
            "SUMMARY_MD", "TRAJECTORIES", "TRAJECTORY_LAYOUT", "Column", "Results",
-           "ResultsError", "cable_columns", "check_folder", "columns_page", "config_from_metadata", "describe",
+           "ResultsError", "cable_columns", "check_folder", "columns_page",
+           "config_from_metadata", "describe",
            "hidden_collisions", "load", "markdown_cell", "moves", "outcome_rows", "paper_note",
            "q_columns", "read_metadata", "row_bytes", "run_columns", "sort_runs", "summarize",
            "summary_markdown", "trajectory_columns", "trajectory_rows",

@@ -28,6 +28,7 @@ from jaxcr import scenarios, storage
 from jaxcr import planner as pl
 from jaxcr.errors import ResultsError
 from jaxcr.motion import Motion
+from jaxcr.results.summary import markdown_cell
 
 METADATA_KEY = b"jaxcr"
 RUNS = "runs.parquet"
@@ -233,9 +234,6 @@ def columns_page(n_segments: int = 4) -> str:
     segments folded into one line each), as Markdown. Regenerate the page with
     ``python -c "import jaxcr.results as r; print(r.columns_page(), end='')" >
     docs/COLUMNS.md`` (a test keeps it equal to this)."""
-    def cell(text: str) -> str:
-        return " ".join(text.split()).replace("|", "\\|")
-
     def table(columns: tuple[Column, ...]) -> list[str]:
         rows, seen = ["| column | kind | what it holds |", "|---|---|---|"], set()
         for c in columns:
@@ -246,7 +244,7 @@ def columns_page(n_segments: int = 4) -> str:
                     break
             if name not in seen:
                 seen.add(name)
-                rows.append(f"| `{name}` | {c.kind} | {cell(c.doc)} |")
+                rows.append(f"| `{name}` | {c.kind} | {markdown_cell(c.doc)} |")
         return rows
 
     lines = [
