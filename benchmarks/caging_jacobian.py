@@ -159,12 +159,10 @@ def timed(fn, args):
 
 def main() -> None:
     b = ARGS.lanes
-    robot, options, params, targets, pl, state = table3_lanes.lanes("enveloping", b)
-    step = jax.jit(jax.vmap(lambda s, t, p: pl.lane.step(s, t, p)[0]))
-    for _ in range(ARGS.warm):
-        state = step(state, targets, params)
+    lanes = table3_lanes.advanced(table3_lanes.lanes("enveloping", b), ARGS.warm)
+    robot, options, params, targets, pl, state = lanes
     q = state.q
-    tgt = jax.vmap(lambda t: fields.planning_target(t, options))(targets)
+    tgt = table3_lanes.planning_targets(lanes)
     kin = lambda x: kinematics.forward(robot, x)  # noqa: E731
     forms = {
         "jax.jacfwd of caging.residuals": lambda x, t, p: forward_mode(robot, x, t, p, options),

@@ -109,7 +109,7 @@ def period(preset: str, repeat: int) -> None:
     import table3_lanes  # noqa: PLC0415  (benchmarks/table3_lanes.py)
 
     b = 256
-    _, _, params, targets, pl, state = table3_lanes.lanes(preset, b)
+    _, _, params, targets, pl, state = table3_lanes.advanced(table3_lanes.lanes(preset, b), 30)
     current = kinematics.key_point_jacobian_transpose
 
     def traced_with(form):  # the planner reads the module's function when it is traced
@@ -122,9 +122,6 @@ def period(preset: str, repeat: int) -> None:
         return f
 
     old, new = traced_with(current), traced_with(per_link)
-    for _ in range(30):
-        state = old(state, targets, params)
-    jax.block_until_ready(state)
     t_new, t_old = [], []
     for _ in range(repeat):
         for f, t in ((old, t_old), (new, t_new)):

@@ -2,7 +2,9 @@
 
 ``lanes(preset, b)``: box targets of seed 0 (r_tar = 0.12 m) clear of the arm at the
 spatial C0 (``invalid_starts: resample``, as the Table 3 configs draw them), K_atto = 2,
-the preset's options and parameters, its planner and every lane's initial state.
+the preset's options and parameters, its planner and every lane's initial state;
+``advanced(lanes, periods)`` the same lanes that many planning periods into their plans,
+``planning_targets(lanes)`` the targets as the planner sees them.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxcr import grasping, planner, presets, scenarios
+from jaxcr import fields, grasping, planner, presets, scenarios
 from jaxcr.params import Options, Params
 from jaxcr.robot import Robot
 
@@ -38,3 +40,17 @@ def lanes(preset: str, b: int, r_tar: float = 0.12) -> Lanes:
     pl = planner.make(robot, options)
     state = jax.vmap(pl.lane.init)(jnp.asarray(c0), targets)
     return Lanes(robot, options, params, targets, pl, state)
+
+
+def advanced(lanes: Lanes, periods: int) -> Lanes:
+    """``lanes`` with every lane's state ``periods`` planning periods on (``Lane.step``)."""
+    step = jax.jit(jax.vmap(lambda s, t, p: lanes.planner.lane.step(s, t, p)[0]))
+    state = lanes.state
+    for _ in range(periods):
+        state = step(state, lanes.targets, lanes.params)
+    return lanes._replace(state=jax.block_until_ready(state))
+
+
+def planning_targets(lanes: Lanes):
+    """``(b,)`` target leaves as the planner sees them (``fields.planning_target``)."""
+    return jax.vmap(lambda t: fields.planning_target(t, lanes.options))(lanes.targets)
