@@ -63,7 +63,9 @@ def per_link(robot, q, forces, kin=None):
     """The candidate (ours, not adopted: docs/SPEED.md, "Seventh session"): the key points
     of link l lie at ``P_i = o_l + s_i z_l``, so their moment about the origin is two
     cross products of two sums per link, ``o_l x sum_i F_i + z_l x sum_i s_i F_i``; joint
-    n reads the suffix sums of the links distal to it. Fixed-order adds throughout."""
+    n reads the suffix sums of the links distal to it. Fixed-order adds throughout. The
+    link frames come from ``kinematics.link_frames`` (the chain again, unless XLA merges
+    it with the caller's ``forward``)."""
     kin = kinematics.forward(robot, q) if kin is None else kin
     rot, origins = kinematics.link_frames(robot, q)
     axes = rot[..., :, 2]
