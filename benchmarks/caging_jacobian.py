@@ -151,7 +151,6 @@ def forward_mode(robot, q, target, params, options):
 
 
 def timed(fn, args):
-    jax.block_until_ready(fn(*args))
     t0 = time.perf_counter()
     jax.block_until_ready(fn(*args))
     return time.perf_counter() - t0
@@ -187,6 +186,8 @@ def main() -> None:
     print(f"residuals: max |difference| {float(jnp.max(jnp.abs(ra - rb))):.1e}; Jacobian: max "
           f"|difference| {float(jnp.max(jnp.abs(ja - jb))):.1e} (its largest entry {scale:.1f})")
     jitted = {name: jax.jit(jax.vmap(f)) for name, f in {**forms, **pieces}.items()}
+    for f in jitted.values():  # compiled before any is timed
+        jax.block_until_ready(f(*args))
     best = {name: np.inf for name in jitted}
     for _ in range(ARGS.repeat):  # interleaved, so a slow spell of the machine hits all
         for name, f in jitted.items():
